@@ -1,0 +1,147 @@
+"""Parametric feedback: measured signals q q', the power modulation m(t) and chi schedules.
+
+The laser power, hence the potential U and its torque, is multiplied by (paper Eqs. 20-21)
+
+    m(t) = max(0, 1 + chi(t) R^2 q q'),
+
+where q q' is the (ideal, instantaneous) measured signal and R the particle's feedback length
+(the sphere radius of a dumbbell). Signals, in terms of the symmetry axis n (PHYSICS.md Sec. 3;
+in the small-angle limit xi ~ n_y and eta ~ n_z):
+
+=========  =====================================  =====================================
+signal     q q'                                    meaning
+=========  =====================================  =====================================
+none       0                                       no feedback
+py         (n_x n_y)(n_x n_y)'                     p_y of Eq. (3): the 45 deg PBS signal
+pz         (n_x n_z)(n_x n_z)'                     p_z: the split-detection signal
+py+pz      sum of the two above
+xi         n_y n_y'
+eta        n_z n_z'
+xi+eta     n_y n_y' + n_z n_z'                     Appendix C
+=========  =====================================  =====================================
+
+A laser's power cannot be negative, so m is clipped at 0; results count the clipped samples.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "SIGNALS",
+    "SIGNAL_CODES",
+    "Feedback",
+    "signal_product",
+    "modulation",
+]
+
+SIGNALS: tuple[str, ...] = ("none", "py", "pz", "py+pz", "xi", "eta", "xi+eta")
+#: integer codes used by compiled kernels (index into SIGNALS)
+SIGNAL_CODES: dict[str, int] = {name: i for i, name in enumerate(SIGNALS)}
+
+
+def signal_product(n: np.ndarray, ndot: np.ndarray, signal: str) -> np.ndarray:
+    """The measured product q q' (1/s) for axis n (..., 3) and its rate ndot (..., 3)."""
+    if signal not in SIGNAL_CODES:
+        raise ValueError(f"feedback signal must be one of {', '.join(SIGNALS)}; got {signal!r}")
+    n = np.asarray(n, dtype=float)
+    ndot = np.asarray(ndot, dtype=float)
+    nx, ny, nz = n[..., 0], n[..., 1], n[..., 2]
+    dx, dy, dz = ndot[..., 0], ndot[..., 1], ndot[..., 2]
+    total = np.zeros(np.broadcast(nx, dx).shape)
+    if signal in ("py", "py+pz"):
+        q = nx * ny
+        total = total + q * (dx * ny + nx * dy)
+    if signal in ("pz", "py+pz"):
+        q = nx * nz
+        total = total + q * (dx * nz + nx * dz)
+    if signal in ("xi", "xi+eta"):
+        total = total + ny * dy
+    if signal in ("eta", "xi+eta"):
+        total = total + nz * dz
+    return total
+
+
+def modulation(qqdot: np.ndarray | float, strength: float, length: float) -> np.ndarray:
+    """Unclipped modulation 1 + chi R^2 q q' (dimensionless); clip with ``np.maximum(0, .)``."""
+    return 1.0 + strength * length**2 * np.asarray(qqdot)
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """A feedback signal and a piecewise-constant strength chi(t) (s/m^2).
+
+    ``strength`` holds from t = 0; each ``(time, strength)`` pair of ``schedule`` sets chi from
+    that time on (right-continuous), e.g. the ramp of Fig. 4(a).
+    """
+
+    signal: str = "none"
+    strength: float = 0.0
+    schedule: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        if self.signal not in SIGNAL_CODES:
+            raise ValueError(
+                f"feedback signal must be one of {', '.join(SIGNALS)}; got {self.signal!r}"
+            )
+        if not (math.isfinite(self.strength) and self.strength >= 0):
+            raise ValueError(f"feedback strength must be >= 0, got {self.strength!r}")
+        times = [t for t, _ in self.schedule]
+        if any(t < 0 or not math.isfinite(t) for t in times):
+            raise ValueError(f"feedback schedule times must be >= 0, got {times!r}")
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"feedback schedule times must increase strictly, got {times!r}")
+        for _, s in self.schedule:
+            if not (math.isfinite(s) and s >= 0):
+                raise ValueError(f"feedback schedule strengths must be >= 0, got {s!r}")
+
+    @property
+    def active(self) -> bool:
+        """Whether any feedback is applied at any time."""
+        return self.signal != "none" and (
+            self.strength > 0 or any(s > 0 for _, s in self.schedule)
+        )
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        """Times (s) at which chi changes."""
+        return tuple(t for t, _ in self.schedule)
+
+    def strength_at(self, t: float | np.ndarray) -> np.ndarray:
+        """chi(t) (s/m^2), right-continuous: chi jumps *at* each schedule time."""
+        times = np.array([0.0] + [t_ for t_, _ in self.schedule])
+        values = np.array([self.strength] + [s for _, s in self.schedule])
+        idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right") - 1
+        return values[np.clip(idx, 0, len(values) - 1)]
+
+    def strength_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, values) arrays of the piecewise-constant chi(t), times[0] = 0 (for kernels)."""
+        times = np.array([0.0] + [t for t, _ in self.schedule], dtype=float)
+        values = np.array([self.strength] + [s for _, s in self.schedule], dtype=float)
+        if self.signal == "none":
+            values[:] = 0.0
+        return times, values
+
+    @staticmethod
+    def ramp(
+        signal: str, start: float, first_time: float, every: float, factor: float, stop: float
+    ) -> Feedback:
+        """chi = start until ``first_time``, then times ``factor`` every ``every`` up to ``stop``.
+
+        ``Feedback.ramp("xi+eta", 1e7, 3e-3, 1e-3, 10, 1e12)`` is the schedule of Fig. 4(a).
+        """
+        sched: list[tuple[float, float]] = []
+        chi, t = start, first_time
+        while chi * factor <= stop * (1 + 1e-12):
+            chi *= factor
+            sched.append((t, chi))
+            t += every
+        return Feedback(signal, start, tuple(sched))
+
+
+def _as_schedule(pairs: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+    return tuple((float(t), float(s)) for t, s in pairs)
