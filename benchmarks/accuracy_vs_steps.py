@@ -1,0 +1,134 @@
+"""Accuracy and cost of the candidate integrators versus steps per libration period.
+
+Prints, for each method and steps per period: the ensemble-mean energy drift without feedback,
+the worst relative energy error against a tight scipy DOP853 solve (with feedback), and the
+cost (ns per trajectory-period on this machine). Run:  python benchmarks/accuracy_vs_steps.py
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from scipy import constants as sc
+from scipy.integrate import solve_ivp
+
+from nanorotor.integrators.splitting import choose_step, integrate_ensemble
+from nanorotor.state import energy_vector
+
+IX, IZ, OMEGA, R = 1.041e-31, 2.974e-32, 2.19e6, 85e-9
+A = 0.5 * IX * OMEGA**2
+CODES = {"none": 0, "py": 1, "pz": 2, "py+pz": 3, "xi": 4, "eta": 5, "xi+eta": 6}
+
+
+def thermal_states(N, T=300.0, theta=0.0, seed=0):
+    """Thermal (n, L): n by rejection from exp(-(U-Umin)/kT) on the sphere, rates Gaussian."""
+    rng = np.random.default_rng(seed)
+    kT = sc.k * T
+    c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
+    out = []
+    while len(out) < N:
+        v = rng.normal(size=(4 * N + 16, 3))
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        w = A * ((c2 - s2) * v[:, 1] ** 2 + c2 * v[:, 2] ** 2)  # U - Umin
+        keep = rng.random(len(v)) < np.exp(-w / kT)
+        out.extend(v[keep])
+    n = np.array(out[:N])
+    # orthonormal basis of the plane perpendicular to n, random orientation in it
+    a = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    e1 = np.cross(n, a)
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    e2 = np.cross(n, e1)
+    w1 = rng.normal(size=N) * math.sqrt(kT / IX)
+    w2 = rng.normal(size=N) * math.sqrt(kT / IX)
+    w3 = rng.normal(size=N) * math.sqrt(kT / IZ)
+    omega_perp = w1[:, None] * e1 + w2[:, None] * e2
+    L = IX * np.cross(n, omega_perp) + IZ * w3[:, None] * n
+    return n, L
+
+
+def scipy_reference(n0, L0, t_eval, theta, code, chi):
+    """Tight DOP853 solve of the vector equations (rtol 1e-12)."""
+    c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
+
+    def rhs(t, y):
+        n, L = y[:3], y[3:]
+        nd = np.cross(L, n) / IX
+        qq = 0.0
+        if code in (1, 3):
+            q = n[0] * n[1]
+            qq += q * (nd[0] * n[1] + n[0] * nd[1])
+        if code in (2, 3):
+            q = n[0] * n[2]
+            qq += q * (nd[0] * n[2] + n[0] * nd[2])
+        if code in (4, 6):
+            qq += n[1] * nd[1]
+        if code in (5, 6):
+            qq += n[2] * nd[2]
+        m = max(0.0, 1.0 + chi * R**2 * qq)
+        F = 2 * A * np.array([c2 * n[0], s2 * n[1], 0.0])
+        return np.concatenate([nd, m * np.cross(n, F)])
+
+    sol = solve_ivp(rhs, (0, t_eval[-1]), np.concatenate([n0, L0]), method="DOP853",
+                    rtol=1e-12, atol=1e-40, t_eval=t_eval)
+    y = sol.y.T
+    y[:, 3:] *= 1.0  # L atol: values ~1e-26, so atol must be tiny (1e-40)
+    return y[:, :3], y[:, 3:]
+
+
+def energy(n, L, theta):
+    return energy_vector(n, L, IX, A, theta)
+
+
+def run(method, spp, n0, L0, theta, code, chi, t_end, sample):
+    dt, sps = choose_step(OMEGA, sample, spp)
+    nsamp = int(round(t_end / sample)) + 1
+    ns, Ls = integrate_ensemble(
+        n0, L0, inertia_perp=IX, inertia_axial=IZ, depth=A, ellipticity=theta,
+        feedback_length=R, signal_code=code, chi_times=np.array([0.0]),
+        chi_values=np.array([chi]), dt=dt, steps_per_sample=sps, n_samples=nsamp, method=method,
+    )
+    return ns, Ls
+
+
+def main():
+    methods = sys.argv[1].split(",") if len(sys.argv) > 1 else [
+        "strang", "yoshida4", "suzuki4", "bm4", "bm4k", "kl6", "kl8", "rk4"]
+    spps = [int(s) for s in sys.argv[2].split(",")] if len(sys.argv) > 2 else [6, 8, 12, 16, 24, 32]
+    theta = 4 * math.pi / 32
+    # reference trajectories with feedback (2 ms)
+    t_end, sample = 2e-3, 1e-5
+    tt = np.arange(0, int(round(t_end / sample)) + 1) * sample
+    cases = []
+    for code, chi, seed in [(6, 1e7, 1), (1, 1e9, 2), (6, 1e9, 3)]:
+        n0, L0 = thermal_states(1, theta=theta, seed=seed)
+        rn, rL = scipy_reference(n0[0], L0[0], tt, theta, code, chi)
+        cases.append((n0, L0, code, chi, energy(rn, rL, theta)))
+    # drift ensemble, no feedback
+    Nd, t_d = 200, 10e-3
+    nd0, Ld0 = thermal_states(Nd, theta=theta, seed=7)
+    print(f"{'method':9s} {'spp':>4s} {'max rel err vs DOP853 (2 ms)':>28s} "
+          f"{'mean-E drift/10ms (N=200)':>26s} {'ns/traj-period':>15s}")
+    for meth in methods:
+        run(meth, 8, nd0[:2], Ld0[:2], theta, 6, 1e7, 1e-5, 1e-5)  # compile
+        for spp in spps:
+            errs = []
+            for n0, L0, code, chi, eref in cases:
+                ns, Ls = run(meth, spp, n0, L0, theta, code, chi, t_end, sample)
+                e = energy(ns[0], Ls[0], theta)
+                errs.append(np.max(np.abs(e - eref) / eref))
+            t1 = time.perf_counter()
+            ns, Ls = run(meth, spp, nd0, Ld0, theta, 0, 0.0, t_d, 1e-5)
+            el = time.perf_counter() - t1
+            E = energy(ns, Ls, theta).mean(axis=0)
+            k = int(round(1e-3 / 1e-5))
+            drift = (E[-k:].mean() - E[:k].mean()) / E[:k].mean()
+            periods = Nd * t_d * OMEGA / (2 * math.pi)
+            print(f"{meth:9s} {spp:4d} {max(errs):28.2e} {drift:26.2e} {el / periods * 1e9:15.1f}",
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,190 @@
+"""The command line: ``nanorotor run``, ``nanorotor info`` (and more, see ``--help``)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from .config import Config, ConfigError, load_config
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Rotational dynamics of optically levitated nanodumbbells under feedback cooling.",
+)
+err = Console(stderr=True)
+out = Console()
+
+ConfigArg = Annotated[
+    Path | None,
+    typer.Argument(help="TOML config; omitted: the built-in paper defaults.", show_default=False),
+]
+
+
+def _load(path: Path | None) -> Config:
+    try:
+        return load_config(path)
+    except ConfigError as exc:
+        err.print(f"[bold red]error:[/] {exc}", highlight=False)
+        raise typer.Exit(code=2) from None
+
+
+def _bad(message: str) -> None:
+    err.print(f"[bold red]error:[/] {message}", highlight=False)
+    raise typer.Exit(code=2)
+
+
+class _Progress:
+    """A rich progress bar: trajectories done, trajectory-ms per second, ETA."""
+
+    def __init__(self, total: int, duration_ms: float, quiet: bool) -> None:
+        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                   TimeElapsedColumn, TimeRemainingColumn)
+
+        self.duration_ms = duration_ms
+        self.enabled = not quiet and err.is_terminal
+        self.start = time.perf_counter()
+        self.first: int | None = None
+        self.bar = Progress(
+            TextColumn("[bold]trajectories"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
+            TimeRemainingColumn(), console=err, disable=not self.enabled,
+        )
+        self.task = self.bar.add_task("run", total=total, rate="")
+
+    def __enter__(self):
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self.bar.__exit__(*exc)
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.first is None:
+            self.first = done
+            self.start = time.perf_counter()
+        elapsed = time.perf_counter() - self.start
+        rate = (done - self.first) * self.duration_ms / elapsed if elapsed > 0 else 0.0
+        self.bar.update(self.task, completed=done, rate=f"{rate:,.0f} traj·ms/s" if rate else "")
+
+
+@app.command()
+def run(
+    config: ConfigArg = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="results file (.nc)")] = Path(
+        "nanorotor-results/results.nc"),
+    workers: Annotated[int | None, typer.Option(help="threads/processes; default all cores")] = None,
+    chunk_size: Annotated[int | None, typer.Option(help="trajectories per checkpointed chunk")] = None,
+    resume: Annotated[bool, typer.Option(help="reuse finished chunks of an interrupted run")] = False,
+    figures: Annotated[bool, typer.Option(help="write summary figures beside the output")] = True,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+) -> None:
+    """Run an ensemble and write a netCDF results file (and summary figures)."""
+    cfg = _load(config)
+    if workers is not None and workers < 1:
+        _bad(f"--workers must be >= 1, got {workers}")
+    if chunk_size is not None and chunk_size < 1:
+        _bad(f"--chunk-size must be >= 1, got {chunk_size}")
+    if output.suffix != ".nc":
+        _bad(f"--output must end in .nc, got {output}")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    from .ensemble import run_ensemble
+
+    t0 = time.perf_counter()
+    with _Progress(cfg.run.trajectories, cfg.run.duration * 1e3, quiet) as prog:
+        run_ensemble(cfg, output, workers=workers, chunk_size=chunk_size, resume=resume,
+                     progress=prog)
+    wall = time.perf_counter() - t0
+    if not quiet:
+        err.print(f"wrote {output} ({cfg.run.trajectories} trajectories x "
+                  f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)")
+    if figures and "energy" in cfg.output.variables:
+        import xarray as xr
+
+        from .plots import plot_run_summary, plot_single_trajectory
+
+        with xr.open_dataset(output, engine="h5netcdf") as ds:
+            stem = output.with_suffix("")
+            plot_run_summary(ds, f"{stem}_energy.png", cfg.environment.temperature)
+            if {"tip_y", "tip_z"} <= set(cfg.output.variables):
+                plot_single_trajectory(ds, f"{stem}_trajectory0.png")
+        if not quiet:
+            err.print(f"figures: {stem}_energy.png, {stem}_trajectory0.png")
+
+
+def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:
+    """Every derived quantity of a config: name -> (value, unit)."""
+    from scipy import constants as sc
+
+    from .models.small_angle import normal_mode_frequencies
+
+    s = cfg.system()
+    p = s.particle
+    a_perp, a_par = p.polarizability
+    wc = s.thermal_omega_c
+    w_plus, w_minus = normal_mode_frequencies(s.omega_xi, s.omega_eta, wc)
+    q = {
+        "mass": (p.mass, "kg"),
+        "moment_of_inertia_perp (I_x)": (s.inertia_perp, "kg m^2"),
+        "moment_of_inertia_axial (I_z)": (s.inertia_axial, "kg m^2"),
+        "polarizability_perp (alpha_x)": (float(abs(a_perp)), "C m^2/V"),
+        "polarizability_axial (alpha_z)": (float(abs(a_par)), "C m^2/V"),
+        "beam_waist (w0)": (s.trap.waist, "m"),
+        "field_amplitude (E0, from power)": (s.trap.field_amplitude, "V/m"),
+        "trap_depth (A)": (s.depth, "J"),
+        "trap_depth / k_B": (s.depth / sc.k, "K"),
+        "omega": (s.omega, "rad/s"),
+        "omega_xi": (s.omega_xi, "rad/s"),
+        "omega_eta": (s.omega_eta, "rad/s"),
+        "omega_c (thermal, sqrt(k_B T I_z)/I_x)": (wc, "rad/s"),
+        "omega_plus (thermal omega_c)": (w_plus, "rad/s"),
+        "omega_minus (thermal omega_c)": (w_minus, "rad/s"),
+        "period (2 pi/omega)": (s.period, "s"),
+        "periods in run": (cfg.run.duration / s.period, "1"),
+        "hbar omega / k_B": (s.quantum_temperature, "K"),
+        "chi R^2": (s.feedback.strength * s.feedback_length**2, "s"),
+        "mean thermal energy 2 k_B T / k_B": (2 * s.temperature, "K"),
+    }
+    if cfg.trap.angular_frequency is not None:
+        from .trap import libration_frequency, potential_depth
+
+        w_laser = libration_frequency(
+            potential_depth(p.polarizability_anisotropy, s.trap.field_amplitude), s.inertia_perp)
+        q["omega (from laser, not used)"] = (w_laser, "rad/s")
+    return q
+
+
+@app.command()
+def info(
+    config: ConfigArg = None,
+    as_json: Annotated[bool, typer.Option("--json", help="one JSON object")] = False,
+) -> None:
+    """Print every derived quantity of a config."""
+    cfg = _load(config)
+    q = derived_quantities(cfg)
+    if as_json:
+        print(json.dumps({k: {"value": v, "unit": u} for k, (v, u) in q.items()}, indent=1))
+        return
+    from rich.table import Table
+
+    table = Table(title="nanorotor: derived quantities (SI)")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_column("unit")
+    for k, (v, u) in q.items():
+        table.add_row(k, f"{v:.6g}", u)
+    out.print(table)
+
+
+def main() -> None:  # pragma: no cover
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(app())

@@ -1,0 +1,262 @@
+"""TOML configuration -> validated objects (pydantic), with unit strings (pint).
+
+Every key is checked before any computation: unknown keys, missing values, wrong units and
+non-physical values raise :class:`ConfigError`, whose message names the key, the value and what
+is allowed. A bare number is SI; a string carries its unit ("85 nm", "500 mW", "1e7 s/m^2").
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from .feedback import SIGNALS, Feedback
+from .particle import Dumbbell, Spheroid
+from .system import System
+from .trap import Trap
+from .units import to_si
+
+__all__ = ["Config", "ConfigError", "load_config", "parse_config", "DEFAULT_CONFIG_TOML"]
+
+
+class ConfigError(ValueError):
+    """A configuration that cannot be run; the message says which key and why."""
+
+
+def _quantity(unit: str):
+    def parse(v: Any) -> float:
+        return to_si(v, unit)
+
+    return BeforeValidator(parse)
+
+
+Length = Annotated[float, _quantity("m")]
+Power = Annotated[float, _quantity("W")]
+Density = Annotated[float, _quantity("kg/m^3")]
+Time = Annotated[float, _quantity("s")]
+Strength = Annotated[float, _quantity("s/m^2")]
+AngularFrequency = Annotated[float, _quantity("rad/s")]
+Temperature = Annotated[float, _quantity("K")]
+Angle = Annotated[float, _quantity("rad")]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ParticleConfig(_Section):
+    shape: Literal["dumbbell", "spheroid"] = "dumbbell"
+    radius: Length | None = Field(default=None, gt=0)
+    semi_axis_long: Length | None = Field(default=None, gt=0)
+    semi_axis_short: Length | None = Field(default=None, gt=0)
+    density: Density = Field(default=2000.0, gt=0)
+    refractive_index: float = Field(default=1.458, ge=1.0)
+
+    @model_validator(mode="after")
+    def _shape_keys(self) -> ParticleConfig:
+        if self.shape == "dumbbell":
+            if self.semi_axis_long is not None or self.semi_axis_short is not None:
+                raise ValueError("semi_axis_long/semi_axis_short are for shape = 'spheroid'")
+        else:
+            if self.radius is not None:
+                raise ValueError("radius is for shape = 'dumbbell'; a spheroid takes semi_axis_*")
+            if self.semi_axis_long is None or self.semi_axis_short is None:
+                raise ValueError("a spheroid needs semi_axis_long and semi_axis_short")
+            if self.semi_axis_long < self.semi_axis_short:
+                raise ValueError("semi_axis_long must be >= semi_axis_short (prolate spheroid)")
+        return self
+
+    def build(self):
+        if self.shape == "dumbbell":
+            return Dumbbell(self.radius if self.radius is not None else 85e-9, self.density,
+                            self.refractive_index)
+        return Spheroid(self.semi_axis_long, self.semi_axis_short, self.density,
+                        self.refractive_index)
+
+
+class TrapConfig(_Section):
+    wavelength: Length = Field(default=1550e-9, gt=0)
+    power: Power = Field(default=0.5, gt=0)
+    numerical_aperture: float = Field(default=0.45, gt=0, le=1)
+    ellipticity: Angle = Field(default=0.0, ge=0, lt=math.pi / 4)
+    angular_frequency: AngularFrequency | None = Field(default=None, gt=0)
+
+    def build(self) -> Trap:
+        return Trap(self.wavelength, self.power, self.numerical_aperture, self.ellipticity,
+                    self.angular_frequency)
+
+
+class ScheduleEntry(_Section):
+    time: Time = Field(ge=0)
+    strength: Strength = Field(ge=0)
+
+
+class FeedbackConfig(_Section):
+    signal: Literal[SIGNALS] = "none"  # type: ignore[valid-type]
+    strength: Strength = Field(default=0.0, ge=0)
+    schedule: list[ScheduleEntry] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _increasing(self) -> FeedbackConfig:
+        times = [e.time for e in self.schedule]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"schedule times must increase strictly, got {times}")
+        return self
+
+    def build(self) -> Feedback:
+        return Feedback(self.signal, self.strength,
+                        tuple((e.time, e.strength) for e in self.schedule))
+
+
+class EnvironmentConfig(_Section):
+    temperature: Temperature = Field(default=300.0, gt=0)
+
+
+class InitialConfig(_Section):
+    alpha: Angle
+    beta: Angle = Field(gt=0, lt=math.pi)
+    gamma: Angle = 0.0
+    alpha_dot: AngularFrequency = 0.0
+    beta_dot: AngularFrequency = 0.0
+    omega3: AngularFrequency = 0.0
+
+
+METHODS = ("fast", "reference")
+
+
+class RunConfig(_Section):
+    trajectories: int = Field(default=100, ge=1)
+    duration: Time = Field(default=1e-3, gt=0)
+    seed: int = Field(default=1, ge=0)
+    method: Literal[METHODS] = "fast"  # type: ignore[valid-type]
+    steps_per_period: float | None = Field(default=None, gt=0)
+    chunk_size: int = Field(default=256, ge=1)
+
+
+OUTPUT_VARIABLES = ("alpha", "beta", "energy", "p_y", "p_z", "tip_y", "tip_z")
+
+
+class OutputConfig(_Section):
+    sample_interval: Time = Field(default=1e-6, gt=0)
+    variables: list[Literal[OUTPUT_VARIABLES]] = Field(  # type: ignore[valid-type]
+        default_factory=lambda: list(OUTPUT_VARIABLES)
+    )
+
+
+class Config(_Section):
+    """The whole run description. ``Config()`` is the paper's defaults."""
+
+    particle: ParticleConfig = Field(default_factory=ParticleConfig)
+    trap: TrapConfig = Field(default_factory=TrapConfig)
+    feedback: FeedbackConfig = Field(default_factory=FeedbackConfig)
+    environment: EnvironmentConfig = Field(default_factory=EnvironmentConfig)
+    initial: InitialConfig | None = None
+    run: RunConfig = Field(default_factory=RunConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+
+    @model_validator(mode="after")
+    def _sampling(self) -> Config:
+        dt, T = self.output.sample_interval, self.run.duration
+        if dt > T:
+            raise ValueError(
+                f"output.sample_interval = {dt:g} s is longer than run.duration = {T:g} s"
+            )
+        ratio = T / dt
+        if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
+            raise ValueError(
+                f"run.duration = {T:g} s must be a whole number of output.sample_interval "
+                f"= {dt:g} s (ratio {ratio:.6g})"
+            )
+        return self
+
+    # --- derived -------------------------------------------------------------------------
+    def system(self) -> System:
+        """The physical system this config describes."""
+        return System(self.particle.build(), self.trap.build(), self.feedback.build(),
+                      self.environment.temperature)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples per trajectory, including t = 0."""
+        return int(round(self.run.duration / self.output.sample_interval)) + 1
+
+    def sample_times(self):
+        """Sample times (s), 0 .. duration."""
+        import numpy as np
+
+        return np.arange(self.n_samples) * self.output.sample_interval
+
+    def to_toml_dict(self) -> dict:
+        """The resolved config (SI numbers) as a plain dict."""
+        return self.model_dump(mode="json", exclude_none=True)
+
+
+def _format_errors(exc: ValidationError, source: str) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"] if not isinstance(p, int) or True)
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif err["type"] == "missing":
+            msg = "required value is missing"
+        value = err.get("input")
+        shown = "" if err["type"] == "missing" or isinstance(value, dict) else f" (got {value!r})"
+        lines.append(f"{loc or '<top>'}: {msg}{shown}")
+    return f"invalid configuration {source}:\n  " + "\n  ".join(lines)
+
+
+def parse_config(data: dict, source: str = "") -> Config:
+    """Validate a config dict (as read from TOML)."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_errors(exc, source)) from None
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Read and validate a TOML config; ``None`` gives the built-in defaults."""
+    if path is None:
+        return parse_config(tomllib.loads(DEFAULT_CONFIG_TOML), "(built-in defaults)")
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read config {p}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"invalid TOML in {p}: {exc}") from None
+    return parse_config(data, str(p))
+
+
+#: The paper's cooling simulation (Fig. 3(c) set-up, shortened): used by `nanorotor run` alone.
+DEFAULT_CONFIG_TOML = """
+[particle]
+shape = "dumbbell"
+radius = "85 nm"
+density = "2000 kg/m^3"
+refractive_index = 1.458
+[trap]
+wavelength = "1550 nm"
+power = "500 mW"
+numerical_aperture = 0.45
+ellipticity = 0.0
+angular_frequency = 2.19e6
+[feedback]
+signal = "py"
+strength = "1e7 s/m^2"
+[environment]
+temperature = 300.0
+[run]
+trajectories = 100
+duration = "1 ms"
+seed = 1
+method = "fast"
+[output]
+sample_interval = "1 us"
+"""

@@ -1,0 +1,490 @@
+"""Fast geometric (splitting) integrator for ensembles of nanodumbbell rotors.
+
+State per trajectory: the unit symmetry axis ``n`` and the angular momentum ``L`` (PHYSICS.md Sec. 2,
+vector form)::
+
+    n' = (L x n) / I_x
+    L' = m(t) * (n x F(n)),   F = -grad U = 2A (cos^2 th n_x, sin^2 th n_y, 0)
+    m  = max(0, 1 + chi(t) R^2 q q'),   q q' = g(n) . n'    (nanorotor.feedback)
+
+The vector field is split into two exactly solvable flows (see docs/integrator.md):
+
+* **drift** D(h): free symmetric-top motion, L constant, n rotated about L by the angle |L| h / I_x
+  (Rodrigues formula written with the even functions sin(p)/p and (1 - cos p)/p^2 of p^2 = |u|^2,
+  u = L h / I_x, so that small angles need no sqrt/sin/cos);
+* **kick** K(h): n fixed. Every signal of nanorotor.feedback is q q' = g(n).n' = L.(n x g)/I_x,
+  so s = 1 + chi R^2 q q' = 1 + c.L is affine in L and ds/dt = (c.tau) s with tau = n x F. Hence
+  s(t) = s0 exp(k t), k = c.tau, and L(h) = L0 + tau s0 (exp(k h) - 1)/k, exactly. s keeps its sign
+  during the kick, so the clip m = max(0, s) is exact as well: when s0 <= 0 the kick applies no
+  torque (the laser is off and stays off for the whole sub-step).
+
+Both flows conserve |n| and L.n exactly. They are composed symmetrically (drift-kick-drift form with
+the trailing drift of a step merged into the leading drift of the next, which is exact because L is
+constant during a drift). The default is the 8th-order composition of Kahan & Li (1997),
+``kl8`` (15 Strang stages); the measured accuracy/cost curve that chose it is in docs/integrator.md
+and benchmarks/accuracy_vs_steps.py.
+
+chi(t) is piecewise constant and is evaluated at the start time of each step (breakpoints are
+expected to lie on the step grid; a breakpoint within 1e-6 dt after a step start counts as at it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = [
+    "METHODS",
+    "DEFAULT_METHOD",
+    "ORDER_METHODS",
+    "default_steps_per_period",
+    "choose_step",
+    "integrate_ensemble",
+    "method_coefficients",
+]
+
+# --------------------------------------------------------------------------------------------
+# Composition coefficients
+# --------------------------------------------------------------------------------------------
+
+
+def _strang_composition(weights: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """DKD coefficients (a: drifts, len s+1; b: kicks, len s) of a composition of Strang steps
+    D(w/2) K(w) D(w/2) with the given weights."""
+    a = [weights[0] / 2.0]
+    for w0, w1 in zip(weights[:-1], weights[1:], strict=True):
+        a.append((w0 + w1) / 2.0)
+    a.append(weights[-1] / 2.0)
+    return np.array(a, dtype=np.float64), np.array(weights, dtype=np.float64)
+
+
+def _palindrome(half: list[float]) -> list[float]:
+    return half + half[-2::-1]
+
+
+_CBRT2 = 2.0 ** (1.0 / 3.0)
+_Y4 = [1.0 / (2.0 - _CBRT2), -_CBRT2 / (2.0 - _CBRT2), 1.0 / (2.0 - _CBRT2)]
+_P4 = 1.0 / (4.0 - 4.0 ** (1.0 / 3.0))
+_S4 = [_P4, _P4, 1.0 - 4.0 * _P4, _P4, _P4]
+# Kahan & Li, Math. Comp. 66, 1089 (1997), method s9odr6a (order 6, 9 stages)
+_KL6 = _palindrome(
+    [
+        0.3921614440073141,
+        0.3325991367893594,
+        -0.7062461725576393,
+        0.0822135962935508,
+        0.7985439909348299,
+    ]
+)
+# Kahan & Li (1997), method s15odr8 (order 8, 15 stages); also McLachlan, SIAM J. Sci. Comput.
+# 16, 151 (1995)
+_KL8 = _palindrome(
+    [
+        0.7416703643506129,
+        -0.4091008258000316,
+        0.1907547102962384,
+        -0.5738624711160822,
+        0.2990641813036559,
+        0.3346249182452982,
+        0.3152930923967666,
+        -0.7968879393529164,
+    ]
+)
+# Blanes & Moan, J. Comput. Appl. Math. 142, 313 (2002), "S6": order 4, 6 stages,
+# e^{a1 A} e^{b1 B} e^{a2 A} e^{b2 B} e^{a3 A} e^{b3 B} e^{a4 A} e^{b3 B} ... e^{a1 A}
+_BM_A = (0.0792036964311957, 0.353172906049774, -0.0420650803577195)
+_BM_B = (0.209515106613362, -0.143851773179818)
+
+
+def _bm6(drift_is_a: bool) -> tuple[np.ndarray, np.ndarray]:
+    a1, a2, a3 = _BM_A
+    a4 = 1.0 - 2.0 * (a1 + a2 + a3)
+    b1, b2 = _BM_B
+    b3 = 0.5 - (b1 + b2)
+    if drift_is_a:  # D a1 K b1 D a2 ... : 7 drifts, 6 kicks
+        return np.array([a1, a2, a3, a4, a3, a2, a1]), np.array([b1, b2, b3, b3, b2, b1])
+    # kicks carry the a's: K a1 D b1 K a2 ... ; as DKD form with a zero leading/trailing drift
+    return (
+        np.array([0.0, b1, b2, b3, b3, b2, b1, 0.0]),
+        np.array([a1, a2, a3, a4, a3, a2, a1]),
+    )
+
+
+#: name -> (drift coefficients a (len s+1), kick coefficients b (len s)); a step is
+#: D(a0 h) K(b0 h) D(a1 h) ... K(b_{s-1} h) D(a_s h)
+METHODS: dict[str, tuple[np.ndarray, np.ndarray]] = {
+    "strang": _strang_composition([1.0]),
+    "yoshida4": _strang_composition(_Y4),
+    "suzuki4": _strang_composition(_S4),
+    "bm4": _bm6(True),
+    "bm4k": _bm6(False),
+    "kl6": _strang_composition(_KL6),
+    "kl8": _strang_composition(_KL8),
+}
+#: formal order of each method
+METHOD_ORDER: dict[str, int] = {
+    "strang": 2,
+    "yoshida4": 4,
+    "suzuki4": 4,
+    "bm4": 4,
+    "bm4k": 4,
+    "kl6": 6,
+    "kl8": 8,
+}
+ORDER_METHODS: dict[int, str] = {2: "strang", 4: "bm4", 6: "kl6", 8: "kl8"}
+DEFAULT_METHOD = "kl8"
+
+#: Default steps per libration period 2 pi / omega for the default method (kl8). At 300 K this
+#: keeps the per-trajectory energy error below ~1e-7 relative (docs/integrator.md).
+default_steps_per_period: int = 10
+
+
+def method_coefficients(method: str) -> tuple[np.ndarray, np.ndarray]:
+    """(a, b) DKD coefficients of a named method (see ``METHODS``)."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {sorted(METHODS)}; got {method!r}")
+    a, b = METHODS[method]
+    return a.copy(), b.copy()
+
+
+def choose_step(
+    omega: float, sample_interval: float, steps_per_period: int | float = default_steps_per_period
+) -> tuple[float, int]:
+    """(dt, steps_per_sample) with dt <= 2 pi/(omega steps_per_period) dividing the sample interval.
+
+    ``steps_per_sample * dt == sample_interval`` up to rounding.
+    """
+    if not (omega > 0 and sample_interval > 0 and steps_per_period > 0):
+        raise ValueError("omega, sample_interval and steps_per_period must be positive")
+    target = 2.0 * math.pi / (omega * steps_per_period)
+    sps = max(1, math.ceil(sample_interval / target * (1.0 - 1e-12)))
+    return sample_interval / sps, sps
+
+
+# --------------------------------------------------------------------------------------------
+# Exact sub-flows
+# --------------------------------------------------------------------------------------------
+
+_FM = True  # fastmath: the flows have no cancellation-sensitive code paths
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _drift(nx, ny, nz, Lx, Ly, Lz, c):
+    """Rotate n about L by the angle |L| c (c = h / I_x): exact free motion."""
+    ux = Lx * c
+    uy = Ly * c
+    uz = Lz * c
+    p2 = ux * ux + uy * uy + uz * uz
+    if p2 < 0.0625:
+        # sin(p)/p and (1 - cos p)/p^2 by their Taylor series in p^2 (error < 1e-17 for p < 1/4)
+        s1 = 1.0 + p2 * (
+            -1.0 / 6.0
+            + p2
+            * (
+                1.0 / 120.0
+                + p2
+                * (-1.0 / 5040.0 + p2 * (1.0 / 362880.0 + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0)))
+            )
+        )
+        s2 = 0.5 + p2 * (
+            -1.0 / 24.0
+            + p2
+            * (
+                1.0 / 720.0
+                + p2
+                * (-1.0 / 40320.0 + p2 * (1.0 / 3628800.0 + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0)))
+            )
+        )
+    else:
+        p = math.sqrt(p2)
+        s1 = math.sin(p) / p
+        sh = math.sin(0.5 * p)
+        s2 = 2.0 * sh * sh / p2
+    # n + s1 (u x n) + s2 u x (u x n),  u x (u x n) = u (u.n) - n p2
+    cx = uy * nz - uz * ny
+    cy = uz * nx - ux * nz
+    cz = ux * ny - uy * nx
+    un = ux * nx + uy * ny + uz * nz
+    nx2 = nx + s1 * cx + s2 * (ux * un - nx * p2)
+    ny2 = ny + s1 * cy + s2 * (uy * un - ny * p2)
+    nz2 = nz + s1 * cz + s2 * (uz * un - nz * p2)
+    return nx2, ny2, nz2
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code):
+    """Exact flow of L' = max(0, 1 + chi R^2 qq') n x F(n) for time tk with n fixed.
+
+    fb = chi R^2 / I_x; code = feedback signal code (0 or fb == 0: no feedback)."""
+    fx = a2c2 * nx
+    fy = a2s2 * ny
+    tx = -nz * fy
+    ty = nz * fx
+    tz = nx * fy - ny * fx
+    f = tk
+    if fb != 0.0 and code != 0:
+        gx = 0.0
+        gy = 0.0
+        gz = 0.0
+        if code == 1 or code == 3:  # py: q = nx ny, g = q (ny, nx, 0)
+            q = nx * ny
+            gx += q * ny
+            gy += q * nx
+        if code == 2 or code == 3:  # pz: q = nx nz, g = q (nz, 0, nx)
+            q = nx * nz
+            gx += q * nz
+            gz += q * nx
+        if code == 4 or code == 6:  # xi
+            gy += ny
+        if code == 5 or code == 6:  # eta
+            gz += nz
+        wx = ny * gz - nz * gy
+        wy = nz * gx - nx * gz
+        wz = nx * gy - ny * gx
+        s0 = 1.0 + fb * (wx * Lx + wy * Ly + wz * Lz)
+        if s0 <= 0.0:
+            return Lx, Ly, Lz  # laser off: s keeps its sign during the kick
+        x = fb * (wx * tx + wy * ty + wz * tz) * tk
+        if abs(x) < 1e-2:
+            e = 1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x / 720.0))))
+        else:
+            e = math.expm1(x) / x
+        f = tk * s0 * e
+    return Lx + tx * f, Ly + ty * f, Lz + tz * f
+
+
+_LANES = 8
+
+
+@njit(cache=True, fastmath=_FM, parallel=True)
+def _splitting_kernel(
+    n0, L0, inv_ix, a2c2, a2s2, r2, code, chi_times, chi_values, t0, dt, sps, nsamp, a, b,
+    out_n, out_L,
+):
+    N = n0.shape[0]
+    W = _LANES
+    nblk = (N + W - 1) // W
+    ns = b.shape[0]
+    nchi = chi_times.shape[0]
+    for blk in prange(nblk):
+        i0 = blk * W
+        m = min(W, N - i0)
+        nx = np.empty(W)
+        ny = np.empty(W)
+        nz = np.empty(W)
+        Lx = np.empty(W)
+        Ly = np.empty(W)
+        Lz = np.empty(W)
+        for l in range(W):
+            i = i0 + l if l < m else i0
+            nx[l] = n0[i, 0]
+            ny[l] = n0[i, 1]
+            nz[l] = n0[i, 2]
+            Lx[l] = L0[i, 0]
+            Ly[l] = L0[i, 1]
+            Lz[l] = L0[i, 2]
+        for l in range(m):
+            out_n[i0 + l, 0, 0] = nx[l]
+            out_n[i0 + l, 0, 1] = ny[l]
+            out_n[i0 + l, 0, 2] = nz[l]
+            out_L[i0 + l, 0, 0] = Lx[l]
+            out_L[i0 + l, 0, 1] = Ly[l]
+            out_L[i0 + l, 0, 2] = Lz[l]
+        j = 0
+        step = 0
+        for s in range(1, nsamp):
+            pend = 0.0  # trailing drift of the previous step, merged into the next leading drift
+            for _k in range(sps):
+                t = t0 + step * dt
+                while j + 1 < nchi and chi_times[j + 1] <= t + 1e-6 * dt:
+                    j += 1
+                fb = chi_values[j] * r2 * inv_ix
+                for st in range(ns):
+                    c = (a[st] + pend) * dt * inv_ix
+                    pend = 0.0
+                    if c != 0.0:
+                        for l in range(W):
+                            nx[l], ny[l], nz[l] = _drift(nx[l], ny[l], nz[l], Lx[l], Ly[l], Lz[l], c)
+                    tk = b[st] * dt
+                    for l in range(W):
+                        Lx[l], Ly[l], Lz[l] = _kick(
+                            nx[l], ny[l], nz[l], Lx[l], Ly[l], Lz[l], tk, a2c2, a2s2, fb, code
+                        )
+                pend = a[ns]
+                step += 1
+            c = pend * dt * inv_ix
+            for l in range(W):
+                x, y, z = _drift(nx[l], ny[l], nz[l], Lx[l], Ly[l], Lz[l], c)
+                # cheap renormalisation once per sample (|n| is conserved up to rounding)
+                r = 1.5 - 0.5 * (x * x + y * y + z * z)
+                nx[l] = x * r
+                ny[l] = y * r
+                nz[l] = z * r
+            for l in range(m):
+                out_n[i0 + l, s, 0] = nx[l]
+                out_n[i0 + l, s, 1] = ny[l]
+                out_n[i0 + l, s, 2] = nz[l]
+                out_L[i0 + l, s, 0] = Lx[l]
+                out_L[i0 + l, s, 1] = Ly[l]
+                out_L[i0 + l, s, 2] = Lz[l]
+
+
+# --------------------------------------------------------------------------------------------
+# Classic RK4 on the vector form (comparison only: not geometric)
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _rhs(nx, ny, nz, Lx, Ly, Lz, inv_ix, a2c2, a2s2, fb, code):
+    dx = (Ly * nz - Lz * ny) * inv_ix
+    dy = (Lz * nx - Lx * nz) * inv_ix
+    dz = (Lx * ny - Ly * nx) * inv_ix
+    qq = 0.0
+    if code == 1 or code == 3:
+        q = nx * ny
+        qq += q * (dx * ny + nx * dy)
+    if code == 2 or code == 3:
+        q = nx * nz
+        qq += q * (dx * nz + nx * dz)
+    if code == 4 or code == 6:
+        qq += ny * dy
+    if code == 5 or code == 6:
+        qq += nz * dz
+    mm = 1.0 + fb * qq
+    if mm < 0.0:
+        mm = 0.0
+    fx = a2c2 * nx
+    fy = a2s2 * ny
+    return dx, dy, dz, -nz * fy * mm, nz * fx * mm, (nx * fy - ny * fx) * mm
+
+
+@njit(cache=True, fastmath=_FM, parallel=True)
+def _rk4_kernel(
+    n0, L0, inv_ix, a2c2, a2s2, r2, code, chi_times, chi_values, t0, dt, sps, nsamp, out_n, out_L
+):
+    N = n0.shape[0]
+    nchi = chi_times.shape[0]
+    for i in prange(N):
+        y = np.empty(6)
+        for c in range(3):
+            y[c] = n0[i, c]
+            y[3 + c] = L0[i, c]
+            out_n[i, 0, c] = y[c]
+            out_L[i, 0, c] = y[3 + c]
+        j = 0
+        step = 0
+        h = dt
+        for s in range(1, nsamp):
+            for _k in range(sps):
+                t = t0 + step * dt
+                while j + 1 < nchi and chi_times[j + 1] <= t + 1e-6 * dt:
+                    j += 1
+                fb = chi_values[j] * r2
+                k1 = _rhs(y[0], y[1], y[2], y[3], y[4], y[5], inv_ix, a2c2, a2s2, fb, code)
+                k2 = _rhs(
+                    y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1], y[2] + 0.5 * h * k1[2],
+                    y[3] + 0.5 * h * k1[3], y[4] + 0.5 * h * k1[4], y[5] + 0.5 * h * k1[5],
+                    inv_ix, a2c2, a2s2, fb, code,
+                )
+                k3 = _rhs(
+                    y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1], y[2] + 0.5 * h * k2[2],
+                    y[3] + 0.5 * h * k2[3], y[4] + 0.5 * h * k2[4], y[5] + 0.5 * h * k2[5],
+                    inv_ix, a2c2, a2s2, fb, code,
+                )
+                k4 = _rhs(
+                    y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
+                    y[3] + h * k3[3], y[4] + h * k3[4], y[5] + h * k3[5],
+                    inv_ix, a2c2, a2s2, fb, code,
+                )
+                for c in range(6):
+                    y[c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
+                step += 1
+            for c in range(3):
+                out_n[i, s, c] = y[c]
+                out_L[i, s, c] = y[3 + c]
+
+
+# --------------------------------------------------------------------------------------------
+# Public entry point
+# --------------------------------------------------------------------------------------------
+
+
+def integrate_ensemble(
+    n0: np.ndarray,
+    L0: np.ndarray,
+    *,
+    inertia_perp: float,
+    inertia_axial: float,
+    depth: float,
+    ellipticity: float,
+    feedback_length: float,
+    signal_code: int,
+    chi_times: np.ndarray,
+    chi_values: np.ndarray,
+    dt: float,
+    steps_per_sample: int,
+    n_samples: int,
+    order: int = 8,
+    method: str | None = None,
+    t0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate N rotors; returns (n, L) samples, each (N, n_samples, 3).
+
+    Sample 0 is the initial state (at time ``t0``); sample j is at t0 + j steps_per_sample dt.
+    ``order`` picks a composition (2: strang, 4: bm4, 6: kl6, 8: kl8 = default); ``method``
+    (a key of ``METHODS``, or ``"rk4"`` for the non-geometric comparison) overrides it. ``t0`` is
+    the time of the initial state, so a run can be continued in chunks: chi(t) is looked up at
+    t0 + k dt. ``inertia_axial`` is not needed by the equations of motion in vector form (L.n is
+    conserved and carries the spin); it is accepted for a uniform interface and checked.
+    """
+    n0 = np.ascontiguousarray(n0, dtype=np.float64)
+    L0 = np.ascontiguousarray(L0, dtype=np.float64)
+    if n0.ndim != 2 or n0.shape[1] != 3 or L0.shape != n0.shape:
+        raise ValueError(f"n0 and L0 must both be (N, 3); got {n0.shape} and {L0.shape}")
+    if not (inertia_perp > 0 and inertia_axial > 0 and depth >= 0 and feedback_length >= 0):
+        raise ValueError("inertias must be positive, depth and feedback_length non-negative")
+    if not (0.0 <= ellipticity < math.pi / 4):
+        raise ValueError(f"ellipticity must be in [0, pi/4), got {ellipticity!r}")
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be positive, got {dt!r}")
+    steps_per_sample = int(steps_per_sample)
+    n_samples = int(n_samples)
+    if steps_per_sample < 1 or n_samples < 1:
+        raise ValueError("steps_per_sample and n_samples must be >= 1")
+    signal_code = int(signal_code)
+    if not (0 <= signal_code <= 6):
+        raise ValueError(f"signal_code must be in 0..6, got {signal_code}")
+    chi_times = np.ascontiguousarray(chi_times, dtype=np.float64).ravel()
+    chi_values = np.ascontiguousarray(chi_values, dtype=np.float64).ravel()
+    if chi_times.size == 0:
+        chi_times, chi_values = np.zeros(1), np.zeros(1)
+    if chi_times.shape != chi_values.shape:
+        raise ValueError("chi_times and chi_values must have the same length")
+    if chi_times[0] != 0.0 or np.any(np.diff(chi_times) <= 0):
+        raise ValueError("chi_times must start at 0 and increase strictly")
+    if np.any(chi_values < 0) or not np.all(np.isfinite(chi_values)):
+        raise ValueError("chi_values must be finite and >= 0")
+    if method is None:
+        if order not in ORDER_METHODS:
+            raise ValueError(f"order must be one of {sorted(ORDER_METHODS)}; got {order!r}")
+        method = ORDER_METHODS[order]
+    c2 = math.cos(ellipticity) ** 2
+    s2 = math.sin(ellipticity) ** 2
+    N = n0.shape[0]
+    out_n = np.empty((N, n_samples, 3))
+    out_L = np.empty((N, n_samples, 3))
+    if N == 0:
+        return out_n, out_L
+    args = (
+        n0, L0, 1.0 / inertia_perp, 2.0 * depth * c2, 2.0 * depth * s2,
+        float(feedback_length) ** 2, signal_code, chi_times, chi_values, float(t0), float(dt),
+        steps_per_sample, n_samples,
+    )
+    if method == "rk4":
+        _rk4_kernel(*args, out_n, out_L)
+    else:
+        a, b = method_coefficients(method)
+        _splitting_kernel(*args, a, b, out_n, out_L)
+    return out_n, out_L

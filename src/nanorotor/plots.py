@@ -1,0 +1,71 @@
+"""Figures of results files (matplotlib, Agg backend: no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+__all__ = ["plot_run_summary", "plot_single_trajectory"]
+
+
+def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.0) -> Path:
+    """Mean energy vs time and initial/final energy histograms of an ensemble."""
+    path = Path(path)
+    t_ms = ds["time"].values * 1e3
+    e = ds["energy"]
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
+    mean = e.mean("trajectory").values
+    sem = e.std("trajectory").values / np.sqrt(e.sizes["trajectory"])
+    ax0.plot(t_ms, mean, color="C0")
+    ax0.fill_between(t_ms, mean - sem, mean + sem, color="C0", alpha=0.3, lw=0)
+    ax0.set_xlabel("time (ms)")
+    ax0.set_ylabel(r"$\langle\varepsilon\rangle$ (K)")
+    ax0.set_title(f"ensemble mean of {e.sizes['trajectory']} trajectories")
+    e0, e1 = e.isel(time=0).values, e.isel(time=-1).values
+    hi = np.percentile(np.concatenate([e0, e1]), 99.5)
+    bins = np.linspace(0, hi, 40)
+    ax1.hist(e0, bins=bins, density=True, alpha=0.5, label=f"t = 0 (mean {e0.mean():.0f} K)")
+    ax1.hist(e1, bins=bins, density=True, alpha=0.5,
+             label=f"t = {t_ms[-1]:g} ms (mean {e1.mean():.3g} K)")
+    x = np.linspace(0, hi, 200)
+    ax1.plot(x, x * np.exp(-x / temperature) / temperature**2, "k--", lw=1,
+             label=rf"$\varepsilon e^{{-\varepsilon/{temperature:g}\,K}}$ (4 DOF)")
+    ax1.plot(x, np.exp(-x / temperature) / temperature, "k:", lw=1,
+             label=rf"$e^{{-\varepsilon/{temperature:g}\,K}}$ (2 DOF)")
+    ax1.set_xlabel(r"$\varepsilon$ (K)")
+    ax1.set_ylabel(r"$D(\varepsilon)$ (1/K)")
+    ax1.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_single_trajectory(ds: xr.Dataset, path: str | Path, trajectory: int = 0) -> Path:
+    """Tip trajectory (Fig. 2 style) early and late, and energy vs time (Fig. 3(a) style)."""
+    path = Path(path)
+    d = ds.isel(trajectory=trajectory)
+    t = d["time"].values
+    n = t.size
+    w = max(2, n // 20)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for ax, sl, label in ((axes[0], slice(0, w), "start"), (axes[1], slice(n - w, n), "end")):
+        ax.plot(d["tip_y"].values[sl], d["tip_z"].values[sl], lw=0.6)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("Y/2R")
+        ax.set_ylabel("Z/2R")
+        ax.set_title(f"tip, {label}: {t[sl][0]*1e3:.2f}-{t[sl][-1]*1e3:.2f} ms")
+    axes[2].plot(t * 1e3, d["energy"].values)
+    axes[2].set_xlabel("time (ms)")
+    axes[2].set_ylabel(r"$\varepsilon$ (K)")
+    axes[2].set_title("energy of the four cooled DOF")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
