@@ -294,7 +294,7 @@ def detector_kernels(
     e = polarization_vector(trap.ellipticity)
     # collimated incident field: -i E0 z_R g(theta) (e_x, e_y); the lens undoes the rotation
     einc = (
-        1j
+        -1j
         * trap.field_amplitude
         * rayleigh_range(trap)
         * _beam_profile(T, far_field_divergence(trap))

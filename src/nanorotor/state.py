@@ -100,12 +100,18 @@ def angle_rates_from_body(beta, gamma, omega1, omega2):
 
 
 def energy_vector(n, L, inertia_perp, depth, ellipticity) -> np.ndarray:
-    """epsilon (K) from (n, L) with the unmodulated potential."""
+    """epsilon (K) from (n, L) with the unmodulated potential.
+
+    Written without cancellation so that it stays accurate far below k_B T (Fig. 4(a) reaches
+    ~1e-9 K): with |n| = 1, U - U_min = A [(cos^2 th - sin^2 th) n_y^2 + cos^2 th n_z^2] and
+    |L|^2 - (L.n)^2 = |L x n|^2.
+    """
     n, L = np.asarray(n, dtype=float), np.asarray(L, dtype=float)
-    # |L|^2 - (L.n)^2 with |n| possibly off 1 by rounding: use |L x n|^2 / |n|^2
-    perp = np.sum(np.cross(L, n) ** 2, axis=-1) / np.sum(n * n, axis=-1)
-    kinetic = perp / (2.0 * inertia_perp)
-    return (kinetic + potential(n, depth, ellipticity) - potential_minimum(depth, ellipticity)) / sc.k
+    norm2 = np.sum(n * n, axis=-1)
+    kinetic = np.sum(np.cross(L, n) ** 2, axis=-1) / norm2 / (2.0 * inertia_perp)
+    c2, s2 = np.cos(ellipticity) ** 2, np.sin(ellipticity) ** 2
+    excess = depth * ((c2 - s2) * n[..., 1] ** 2 + c2 * n[..., 2] ** 2) / norm2
+    return (kinetic + excess) / sc.k
 
 
 def energy_euler(alpha, beta, alpha_dot, beta_dot, inertia_perp, depth, ellipticity) -> np.ndarray:
