@@ -129,3 +129,17 @@ def test_run_writes_contract_and_resume_is_identical(tmp_path):
     other = tmp_path / "other.nc"
     run_ensemble(cfg, other, workers=2, chunk_size=2)
     xr.testing.assert_identical(xr.open_dataset(other, engine="h5netcdf").load(), ds.load())
+
+
+def test_cli_detect_json_follows_p_y():
+    vals = []
+    for a in (0.002, 0.004):
+        res = runner.invoke(app, ["detect", "--alpha", str(a), "--json"])
+        assert res.exit_code == 0, res.output
+        vals.append(json.loads(res.output))
+    assert set(vals[0]) >= {"p45", "px"}
+    # small angles: P45 is linear in p_y ~ alpha, so doubling alpha doubles the homodyne part
+    assert vals[1]["p45_homodyne"] / vals[0]["p45_homodyne"] == pytest.approx(2.0, rel=1e-3)
+    assert abs(vals[0]["px_homodyne"]) < 1e-6 * abs(vals[0]["p45_homodyne"])  # p_z = 0 here
+    bad = runner.invoke(app, ["detect", "--offset", "4 kg"])
+    assert bad.exit_code == 2 and "offset" in bad.output

@@ -182,6 +182,52 @@ def info(
     out.print(table)
 
 
+@app.command()
+def detect(
+    config: ConfigArg = None,
+    alpha: Annotated[float, typer.Option(help="Euler angle alpha (rad)")] = 0.0,
+    beta: Annotated[float, typer.Option(help="Euler angle beta (rad)")] = 1.5707963267948966,
+    offset: Annotated[str | None, typer.Option(
+        help="axial offset of the particle, e.g. '400 nm' (m if bare); "
+             "default: the radiation-pressure offset of Eq. 19")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="one JSON object (watts)")] = False,
+) -> None:
+    """Detector signals P45 (45-degree PBS) and Px (split detector) for one orientation."""
+    import math
+
+    from .detection import axial_offset_force_balance, detector_signals
+    from .units import to_si
+
+    cfg = _load(config)
+    if not (0.0 <= beta <= math.pi):
+        _bad(f"--beta must be in [0, pi], got {beta}")
+    p, trap = cfg.particle.build(), cfg.trap.build()
+    if offset is None:
+        z = axial_offset_force_balance(p, trap)
+    else:
+        try:
+            z = to_si(float(offset) if _is_number(offset) else offset, "m")
+        except ValueError as exc:
+            _bad(f"--offset: {exc}")
+    sig = detector_signals(alpha, beta, particle=p, trap=trap, offset=z)
+    res = {"p45": float(sig["p45"]), "px": float(sig["px"]), "offset": z,
+           "p45_homodyne": float(sig["p45_homodyne"]), "px_homodyne": float(sig["px_homodyne"])}
+    if as_json:
+        print(json.dumps(res))
+        return
+    out.print(f"orientation alpha = {alpha:g} rad, beta = {beta:g} rad, offset z = {z:.4g} m")
+    out.print(f"P45 (45-degree PBS)  = {res['p45']:.6g} W   (homodyne {res['p45_homodyne']:.4g} W)")
+    out.print(f"Px  (split detector) = {res['px']:.6g} W   (homodyne {res['px_homodyne']:.4g} W)")
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def main() -> None:  # pragma: no cover
     app()
 
