@@ -59,7 +59,8 @@ def integrate_states(config: Config, system: System, states: EulerStates, times:
                           workers=workers)
 
 
-def _chunk_result(config: Config, indices: np.ndarray, workers: int) -> dict[str, np.ndarray]:
+def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
+    """Observables of trajectories ``indices`` (a pure function of config and indices)."""
     system = config.system()
     times = config.sample_times()
     states = initial_states(config, system, indices)
@@ -102,7 +103,7 @@ def run_ensemble(config: Config, output: str | Path, *, workers: int | None = No
         progress(done, N)
     if config.run.method == "reference" and workers > 1 and len(pending) > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(_chunk_result, config, idx, 1): (k, idx) for k, idx in pending}
+            futures = {pool.submit(chunk_result, config, idx, 1): (k, idx) for k, idx in pending}
             for fut in as_completed(futures):
                 k, idx = futures[fut]
                 store.write(k, int(idx[0]), fut.result())
@@ -111,7 +112,7 @@ def run_ensemble(config: Config, output: str | Path, *, workers: int | None = No
                     progress(done, N)
     else:
         for k, idx in pending:
-            store.write(k, int(idx[0]), _chunk_result(config, idx, workers))
+            store.write(k, int(idx[0]), chunk_result(config, idx, workers))
             done += len(idx)
             if progress:
                 progress(done, N)
