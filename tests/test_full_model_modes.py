@@ -14,15 +14,22 @@ from nanorotor.trap import Trap
 
 
 def fit_two_frequencies(t, x, guesses):
-    """Least-squares frequencies of x(t) = sum_j a_j cos(w_j t) + b_j sin(w_j t)."""
+    """Least-squares frequencies of x(t) = sum_j a_j cos(w_j t) + b_j sin(w_j t).
 
-    def resid(w):
-        cols = [f(wj * t) for wj in w for f in (np.cos, np.sin)]
-        M = np.stack(cols, axis=1)
+    Variable projection: the amplitudes are solved linearly for given frequencies; the
+    frequencies are fitted in units of the guess (well-scaled for the optimiser).
+    """
+    g = np.asarray(guesses, dtype=float)
+    tau = t * g.mean()
+
+    def resid(u):
+        w = u * g / g.mean()
+        M = np.stack([f(wj * tau) for wj in w for f in (np.cos, np.sin)], axis=1)
         coef, *_ = np.linalg.lstsq(M, x, rcond=None)
-        return M @ coef - x
+        return (M @ coef - x) / np.abs(x).max()
 
-    return np.sort(least_squares(resid, guesses, x_scale=1e4, xtol=1e-15, ftol=1e-15).x)
+    sol = least_squares(resid, np.ones_like(g), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    return np.sort(sol.x * g)
 
 
 def fft_peaks(t, x, k=2):
@@ -45,4 +52,4 @@ def test_small_amplitude_frequencies_are_normal_modes(theta):
     w_fit = fit_two_frequencies(t, xi, guesses)
     w_plus, w_minus = normal_mode_frequencies(s.omega_xi, s.omega_eta, s.omega_c(omega3))
     # amplitude 1e-3 rad: anharmonic shifts ~ amplitude^2 ~ 1e-6 relative
-    np.testing.assert_allclose(w_fit, np.sort([w_minus, w_plus]), rtol=2e-5)
+    np.testing.assert_allclose(w_fit, np.sort([w_minus, w_plus]), rtol=2e-6)

@@ -220,6 +220,40 @@ def detect(
     out.print(f"Px  (split detector) = {res['px']:.6g} W   (homodyne {res['px_homodyne']:.4g} W)")
 
 
+@app.command()
+def reproduce(
+    target: Annotated[str, typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | all")] = "all",
+    trajectories: Annotated[int | None, typer.Option(
+        help="trajectories per ensemble; default: the paper's counts")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", help="output folder")] = Path(
+        "nanorotor-results/reproduce"),
+    seed: Annotated[int, typer.Option(help="random seed")] = 1,
+    workers: Annotated[int | None, typer.Option(help="threads; default all cores")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress display")] = False,
+) -> None:
+    """Reproduce the paper's figures: PNGs, netCDF data, summary.json and summary.md."""
+    from .reproduce import TARGETS
+    from .reproduce import reproduce as do_reproduce
+
+    if target != "all" and target not in TARGETS:
+        _bad(f"TARGET must be one of {', '.join(TARGETS)} or all; got {target!r}")
+    if trajectories is not None and trajectories < 1:
+        _bad(f"--trajectories must be >= 1, got {trajectories}")
+    t0 = time.perf_counter()
+    names = TARGETS if target == "all" else (target,)
+    for name in names:
+        if not quiet:
+            err.print(f"[bold]reproduce {name}[/] ...")
+        with _Progress(1, 0.0, quiet) as prog:
+            def progress(done, total, _p=prog):
+                _p.bar.update(_p.task, completed=done, total=total)
+
+            do_reproduce(name, out_dir, trajectories=trajectories, seed=seed, workers=workers,
+                         progress=progress)
+    if not quiet:
+        err.print(f"wrote {out_dir}/summary.md and figures ({time.perf_counter() - t0:.0f} s)")
+
+
 def _is_number(text: str) -> bool:
     try:
         float(text)

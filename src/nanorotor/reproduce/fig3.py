@@ -1,0 +1,73 @@
+"""Fig. 3: energy of one cooled trajectory; initial and final energy distributions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from ..plots import plt
+from .common import THETA_ELLIPTICAL, Summary, mean_sem, paper_config, run_to_file
+
+
+def _hist(ax, e, T, dof, label):
+    hi = np.percentile(e, 99.7)
+    ax.hist(e, bins=np.linspace(0, hi, 50), density=True, color="0.6", label=label)
+    x = np.linspace(0, hi, 300)
+    if dof == 4:
+        ax.plot(x, x * np.exp(-x / T) / T**2, "b-", label=rf"$A\varepsilon e^{{-\varepsilon/{T:g}K}}$")
+    elif dof == 2:
+        ax.plot(x, np.exp(-x / T) / T, "b-", label=rf"$A e^{{-\varepsilon/{T:g}K}}$")
+    ax.set_xlabel(r"$\varepsilon$ (K)")
+    ax.set_ylabel(r"$D(\varepsilon)$ (1/K)")
+    ax.legend(fontsize=8)
+
+
+def run(out: Path, trajectories: int = 12000, seed: int = 1, workers=None, progress=None):
+    out.mkdir(parents=True, exist_ok=True)
+    T = 300.0
+    lin = paper_config(run={"trajectories": trajectories, "seed": seed})
+    ell = paper_config(run={"trajectories": trajectories, "seed": seed},
+                       trap={"ellipticity": THETA_ELLIPTICAL},
+                       feedback={"signal": "xi+eta"})
+    ds_l = run_to_file(lin, out / "fig3_linear.nc", workers=workers, progress=progress)
+    ds_e = run_to_file(ell, out / "fig3_elliptical.nc", workers=workers, progress=progress)
+    e0 = ds_l["energy"].isel(time=0).values
+    e_lin = ds_l["energy"].isel(time=-1).values
+    e_ell = ds_e["energy"].isel(time=-1).values
+
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
+    t_ms = ds_l["time"].values * 1e3
+    axes[0].plot(t_ms, ds_l["energy"].isel(trajectory=0).values)
+    axes[0].set_xlabel("time (ms)")
+    axes[0].set_ylabel(r"$\varepsilon$ (K)")
+    axes[0].set_title("(a) one trajectory, linear, $p_y\\dot p_y$")
+    _hist(axes[1], e0, T, 4, f"t = 0, mean {e0.mean():.0f} K")
+    axes[1].set_title("(b) initial")
+    _hist(axes[2], e_lin, T, 2, f"80 ms, mean {e_lin.mean():.0f} K")
+    axes[2].set_title(r"(c) final, linear, $\chi=10^7$ s/m$^2$")
+    _hist(axes[3], e_ell, T, 0, f"80 ms, mean {e_ell.mean():.2g} K")
+    axes[3].set_title(r"(d) final, $\theta=4\pi/32$, $\xi\dot\xi+\eta\dot\eta$")
+    fig.tight_layout()
+    fig.savefig(out / "fig3.png", dpi=120)
+    plt.close(fig)
+
+    s = Summary("fig3")
+    m, se = mean_sem(e0)
+    s.add("(b) mean initial energy", m, se, paper=602, unit="K",
+          note="exact canonical mean at omega=2.19e6 rad/s: 602.5 K (2 k_B T + k_B T^2/2A)")
+    ks = stats.kstest(e0, stats.gamma(a=2, scale=T).cdf)
+    s.add("(b) KS statistic vs A eps exp(-eps/300K)", ks.statistic, paper="(by eye)",
+          note=f"p = {ks.pvalue:.3g}")
+    m, se = mean_sem(e_lin)
+    s.add("(c) mean final energy, linear, py", m, se, paper=312, unit="K")
+    ks = stats.kstest(e_lin, stats.expon(scale=T).cdf)
+    s.add("(c) KS statistic vs A exp(-eps/300K)", ks.statistic, paper="(by eye)",
+          note=f"p = {ks.pvalue:.3g}")
+    m, se = mean_sem(e_ell)
+    s.add("(d) mean final energy, theta=4pi/32, xi+eta", m, se, paper="~5", unit="K")
+    s.add("(d) median final energy", float(np.median(e_ell)), unit="K")
+    clips = int(ds_l["clip_count"].sum() + ds_e["clip_count"].sum())
+    s.add("clipped samples (m < 0)", clips, note="both runs")
+    return s, ["fig3.png"]
