@@ -11,6 +11,13 @@ from ..plots import plt
 from .common import THETA_ELLIPTICAL, Summary, mean_sem, paper_config, run_to_file
 
 THETAS = [k * math.pi / 32 for k in range(8)]  # 0 .. 7 pi/32
+EXTENDED_STOP = 1e18  # s/m^2
+
+
+def _default_spp() -> float:
+    from ..integrators.splitting import default_steps_per_period
+
+    return float(default_steps_per_period)
 
 
 def ramp_schedule(start=1e7, first=3e-3, every=1e-3, factor=10.0, stop=1e12):
@@ -31,6 +38,17 @@ def run(out: Path, trajectories: int = 1000, seed: int = 1, workers=None, progre
                         feedback={"signal": "xi+eta", "schedule": ramp_schedule()},
                         output={"sample_interval": "10 us", "variables": ["energy"]})
     ds_a = run_to_file(ramp, out / "fig4a.nc", workers=workers, progress=progress)
+    # "the same method" continued: x10 every ms up to 1e18 s/m^2, and the same at half the step
+    # (the energy error of the splitting scales with eps itself, so this tests the floor)
+    longer = dict(signal="xi+eta", schedule=ramp_schedule(stop=EXTENDED_STOP))
+    ext = [paper_config(run={"trajectories": 1, "seed": seed, "duration": ramp_duration,
+                             **({"steps_per_period": spp} if spp else {})},
+                        trap={"ellipticity": THETA_ELLIPTICAL}, feedback=longer,
+                        output={"sample_interval": "10 us", "variables": ["energy"]})
+           for spp in (None, 2 * _default_spp())]
+    ds_x = run_to_file(ext[0], out / "fig4a_extended.nc", workers=workers, progress=progress)
+    ds_h = run_to_file(ext[1], out / "fig4a_extended_halfstep.nc", workers=workers,
+                       progress=progress)
     means, sems = [], []
     for k, th in enumerate(THETAS):
         cfg = paper_config(run={"trajectories": trajectories, "seed": seed},
@@ -43,7 +61,12 @@ def run(out: Path, trajectories: int = 1000, seed: int = 1, workers=None, progre
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     e = ds_a["energy"].isel(trajectory=0).values
     t_ms = ds_a["time"].values * 1e3
-    axes[0].semilogy(t_ms, e)
+    e_x = ds_x["energy"].isel(trajectory=0).values
+    e_h = ds_h["energy"].isel(trajectory=0).values
+    axes[0].semilogy(t_ms, e, label=r"ramp to $10^{12}$ s/m$^2$ (paper)")
+    axes[0].semilogy(ds_x["time"].values * 1e3, e_x, label=r"continued to $10^{18}$ s/m$^2$")
+    axes[0].axhline(16.7e-6, color="k", ls=":", lw=0.8, label=r"$\hbar\omega/k_B$")
+    axes[0].legend(fontsize=8)
     axes[0].set_xlabel("time (ms)")
     axes[0].set_ylabel(r"$\varepsilon$ (K)")
     axes[0].set_title(r"(a) $\chi$: $10^7$, $\times10$ every ms from 3 ms to $10^{12}$ s/m$^2$",
@@ -59,8 +82,12 @@ def run(out: Path, trajectories: int = 1000, seed: int = 1, workers=None, progre
     s = Summary("fig4")
     s.add("(a) energy at the end of the ramp run", float(e[-1]), unit="K", paper="~1e-9",
           note=f"after {t_ms[-1]:g} ms")
-    s.add("(a) lowest energy reached", float(e.min()), unit="K",
-          note="the floor of the numerics is far lower: eps is computed without cancellation")
+    s.add("(a) energy after 80 ms, ramp continued to 1e18 s/m^2", float(e_x[-1]), unit="K",
+          paper="~1e-9 reachable", note="x10 every 1 ms from 3 ms, as in Fig. 4(a)")
+    rel = abs(e_h[-1] / e_x[-1] - 1)
+    s.add("(a) same at half the step: relative change", rel,
+          note="the integrator's floor: errors scale with eps itself (no cancellation in eps)")
+    s.add("(a) clipped samples (m < 0), continued ramp", int(ds_x["clip_count"].sum()))
     for th, m, se in zip(THETAS, means, sems, strict=True):
         paper = "~300" if th == 0 else ("plateau" if th >= THETA_ELLIPTICAL else None)
         s.add(f"(b) <eps> at theta = {th * 32 / math.pi:.0f} pi/32", m, se, unit="K",

@@ -59,6 +59,8 @@ def run(out: Path, trajectories: int = 1, seed: int = 1, workers=None, progress=
             ax.axvline(wv / 1e6, color="k", ls=":", lw=0.8)
         lo, hi = min(wm, wp) - 3 * abs(wc) - 5e4, max(wm, wp) + 3 * abs(wc) + 5e4
         ax.set_xlim(lo / 1e6, hi / 1e6)
+        top = ax.get_ylim()[1]
+        ax.set_ylim(top * 1e-12, top)
         ax.set_xlabel(r"$\omega$ ($10^6$ rad/s)")
         ax.set_ylabel(r"PSD of $p_y$ (1/Hz)")
         ax.set_title(f"({'a' if th == 0 else 'b'}) {name}, signal {sig}; dotted: "
