@@ -47,13 +47,14 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
     return path
 
 
-def plot_single_trajectory(ds: xr.Dataset, path: str | Path, trajectory: int = 0) -> Path:
-    """Tip trajectory (Fig. 2 style) early and late, and energy vs time (Fig. 3(a) style)."""
+def plot_single_trajectory(ds: xr.Dataset, path: str | Path, trajectory: int = 0,
+                           window: float = 0.3e-3) -> Path:
+    """Tip trajectory (Fig. 2 style) over ``window`` s early and late, and energy vs time."""
     path = Path(path)
     d = ds.isel(trajectory=trajectory)
     t = d["time"].values
     n = t.size
-    w = max(2, n // 20)
+    w = max(2, min(n // 2, int(round(window / (t[1] - t[0]))) + 1))
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     for ax, sl, label in ((axes[0], slice(0, w), "start"), (axes[1], slice(n - w, n), "end")):
         ax.plot(d["tip_y"].values[sl], d["tip_z"].values[sl], lw=0.6)
