@@ -49,33 +49,42 @@ def thermal_states(N, T=300.0, theta=0.0, seed=0):
     return n, L
 
 
-def scipy_reference(n0, L0, t_eval, theta, code, chi):
-    """Tight DOP853 solve of the vector equations (rtol 1e-12)."""
+def scipy_reference(n0, L0, t_eval, theta, codes, chis):
+    """Tight DOP853 solve (rtol 1e-12) of the vector equations for K trajectories at once.
+
+    n0, L0: (K, 3); codes, chis: per-trajectory signal code and chi. Dimensionless variables
+    (tau = omega t, l = L / (I_x omega)) so that the tolerances mean the same for n and L.
+    Returns n, L of shape (K, len(t_eval), 3).
+    """
     c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
+    n0, L0 = np.atleast_2d(n0), np.atleast_2d(L0)
+    K = n0.shape[0]
+    codes = np.broadcast_to(np.asarray(codes), (K,))
+    chis = np.broadcast_to(np.asarray(chis, dtype=float), (K,))
+    fbw = chis * R**2 * OMEGA
+    py = np.isin(codes, (1, 3))
+    pz = np.isin(codes, (2, 3))
+    xi = np.isin(codes, (4, 6))
+    eta = np.isin(codes, (5, 6))
 
     def rhs(t, y):
-        n, L = y[:3], y[3:]
-        nd = np.cross(L, n) / IX
-        qq = 0.0
-        if code in (1, 3):
-            q = n[0] * n[1]
-            qq += q * (nd[0] * n[1] + n[0] * nd[1])
-        if code in (2, 3):
-            q = n[0] * n[2]
-            qq += q * (nd[0] * n[2] + n[0] * nd[2])
-        if code in (4, 6):
-            qq += n[1] * nd[1]
-        if code in (5, 6):
-            qq += n[2] * nd[2]
-        m = max(0.0, 1.0 + chi * R**2 * qq)
-        F = 2 * A * np.array([c2 * n[0], s2 * n[1], 0.0])
-        return np.concatenate([nd, m * np.cross(n, F)])
+        y = y.reshape(K, 6)
+        nx, ny, nz, lx, ly, lz = y.T
+        dx = ly * nz - lz * ny
+        dy = lz * nx - lx * nz
+        dz = lx * ny - ly * nx
+        qq = (py * (nx * ny) * (dx * ny + nx * dy) + pz * (nx * nz) * (dx * nz + nx * dz)
+              + xi * ny * dy + eta * nz * dz)
+        m = np.maximum(0.0, 1.0 + fbw * qq)
+        fx, fy = c2 * nx, s2 * ny
+        return np.stack([dx, dy, dz, -nz * fy * m, nz * fx * m, (nx * fy - ny * fx) * m],
+                        axis=1).ravel()
 
-    sol = solve_ivp(rhs, (0, t_eval[-1]), np.concatenate([n0, L0]), method="DOP853",
-                    rtol=1e-12, atol=1e-40, t_eval=t_eval)
-    y = sol.y.T
-    y[:, 3:] *= 1.0  # L atol: values ~1e-26, so atol must be tiny (1e-40)
-    return y[:, :3], y[:, 3:]
+    y0 = np.concatenate([n0, L0 / (IX * OMEGA)], axis=1).ravel()
+    tau = np.asarray(t_eval) * OMEGA
+    sol = solve_ivp(rhs, (0.0, tau[-1]), y0, method="DOP853", rtol=1e-12, atol=1e-15, t_eval=tau)
+    y = sol.y.reshape(K, 6, -1).transpose(0, 2, 1)
+    return y[:, :, :3], y[:, :, 3:] * (IX * OMEGA)
 
 
 def energy(n, L, theta):
@@ -102,10 +111,13 @@ def main():
     t_end, sample = 2e-3, 1e-5
     tt = np.arange(0, int(round(t_end / sample)) + 1) * sample
     cases = []
-    for code, chi, seed in [(6, 1e7, 1), (1, 1e9, 2), (6, 1e9, 3)]:
-        n0, L0 = thermal_states(1, theta=theta, seed=seed)
-        rn, rL = scipy_reference(n0[0], L0[0], tt, theta, code, chi)
-        cases.append((n0, L0, code, chi, energy(rn, rL, theta)))
+    spec = [(6, 1e7), (1, 1e9), (6, 1e9)]
+    n0s, L0s = thermal_states(len(spec), theta=theta, seed=1)
+    t1 = time.perf_counter()
+    rn, rL = scipy_reference(n0s, L0s, tt, theta, [c for c, _ in spec], [x for _, x in spec])
+    print(f"# scipy reference: {time.perf_counter() - t1:.1f} s", flush=True)
+    for i, (code, chi) in enumerate(spec):
+        cases.append((n0s[i:i + 1], L0s[i:i + 1], code, chi, energy(rn[i], rL[i], theta)))
     # drift ensemble, no feedback
     Nd, t_d = 200, 10e-3
     nd0, Ld0 = thermal_states(Nd, theta=theta, seed=7)

@@ -19,7 +19,7 @@ from nanorotor.plots import plot_single_trajectory
 CONFIG = {
     "trap": {"angular_frequency": 2.19e6, "ellipticity": 0.0},
     "feedback": {"signal": "py", "strength": "1e7 s/m^2"},
-    "run": {"trajectories": 1, "duration": "40 ms", "seed": 1},
+    "run": {"trajectories": 1, "duration": "80 ms", "seed": 1},
     "output": {"sample_interval": "0.5 us", "variables": ["tip_y", "tip_z", "energy"]},
 }
 
