@@ -136,7 +136,8 @@ def _slow_flow(signal, sy, wc, Ap0, Am0, t_end, t_eval):
     blowup.terminal = True
     sol = solve_ivp(f, (0, t_end), [Ap0**2, Am0**2], t_eval=t_eval, rtol=1e-8, events=blowup)
     e = np.full(len(t_eval), np.inf)
-    e[: sol.y.shape[1]] = (sol.y[0] * cp + sol.y[1] * cm) / sc.k
+    y = np.maximum(sol.y, 0.0)  # a mode amplitude that reaches 0 stays there
+    e[: y.shape[1]] = (y[0] * cp + y[1] * cm) / sc.k
     return e
 
 
@@ -150,7 +151,8 @@ def _single_signal(out, trajectories, seed, workers, s: Summary, signal: str):
     st = initial_states(cfg, sy, np.arange(trajectories))
     t = cfg.sample_times()
     n, L = integrate_states(cfg, sy, st, t, workers=workers)
-    e = energy_vector(n, L, sy.inertia_perp, sy.depth, sy.ellipticity)
+    with np.errstate(over="ignore", invalid="ignore"):  # escaped trajectories run away
+        e = energy_vector(n, L, sy.inertia_perp, sy.depth, sy.ellipticity)
     xi, eta, xd, ed = _small_angle_state(n[:, 0], L[:, 0], sy.inertia_perp)
     wc = sy.omega_c(1.0) * st.omega3
     pred = np.empty_like(e)

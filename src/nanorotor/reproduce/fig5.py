@@ -52,9 +52,9 @@ def run(out: Path, trajectories: int = 1, seed: int = 1, workers=None, progress=
             width = max(0.4 * abs(wc), 2e4)
             (w1, h1), (w2, h2) = _peaks(w, p, [(wm, width), (wp, width)])
             s.add(f"{name}: {label} peak near omega_-", w1, unit="rad/s",
-                  note=f"height {h1:.3g} /Hz; analytic omega_- = {wm:.5g}")
+                  note=f"height {h1:.3g} /Hz; analytic omega_- = {wm:.7g}")
             s.add(f"{name}: {label} peak near omega_+", w2, unit="rad/s",
-                  note=f"height {h2:.3g} /Hz; analytic omega_+ = {wp:.5g}")
+                  note=f"height {h2:.3g} /Hz; analytic omega_+ = {wp:.7g}")
         for wv in (wm, wp):
             ax.axvline(wv / 1e6, color="k", ls=":", lw=0.8)
         lo, hi = min(wm, wp) - 3 * abs(wc) - 5e4, max(wm, wp) + 3 * abs(wc) + 5e4
