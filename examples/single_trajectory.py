@@ -31,8 +31,10 @@ def main(out_dir: str = "nanorotor-results/examples") -> Path:
     path = run_ensemble(cfg, out / "single_trajectory.nc")
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         e = ds["energy"].isel(trajectory=0)
-        print(f"energy: {float(e[0]):.1f} K at t = 0 -> {float(e[-1]):.1f} K at "
-              f"{float(ds.time[-1]) * 1e3:g} ms (plateau: one normal mode remains)")
+        print(
+            f"energy: {float(e[0]):.1f} K at t = 0 -> {float(e[-1]):.1f} K at "
+            f"{float(ds.time[-1]) * 1e3:g} ms (plateau: one normal mode remains)"
+        )
         fig = plot_single_trajectory(ds, out / "single_trajectory.png")
     print(f"wrote {fig}")
     return fig

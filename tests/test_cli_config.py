@@ -37,10 +37,19 @@ def test_defaults_are_the_paper():
 
 
 def test_units_are_converted():
-    cfg = parse_config({"particle": {"radius": "0.1 um"}, "trap": {"power": "0.2 W"},
-                        "run": {"duration": "2 ms"}, "output": {"sample_interval": "10 us"},
-                        "feedback": {"signal": "xi", "strength": "1e-5 s/mm^2",
-                                     "schedule": [{"time": "1 ms", "strength": 2e7}]}})
+    cfg = parse_config(
+        {
+            "particle": {"radius": "0.1 um"},
+            "trap": {"power": "0.2 W"},
+            "run": {"duration": "2 ms"},
+            "output": {"sample_interval": "10 us"},
+            "feedback": {
+                "signal": "xi",
+                "strength": "1e-5 s/mm^2",
+                "schedule": [{"time": "1 ms", "strength": 2e7}],
+            },
+        }
+    )
     assert cfg.particle.radius == pytest.approx(1e-7)
     assert cfg.trap.power == pytest.approx(0.2)
     assert cfg.feedback.strength == pytest.approx(10.0)
@@ -63,9 +72,14 @@ def test_units_are_converted():
         ({"feedback": {"signal": "zeta"}}, ["feedback.signal", "zeta", "xi+eta"]),
         ({"initial": {"beta": 1.0}}, ["initial.alpha", "missing"]),
         ({"trap": {"angular_frequency": "2 MHz"}}, ["angular_frequency", "rad/s"]),
-        ({"feedback": {"schedule": [{"time": "2 ms", "strength": 1}, {"time": "1 ms",
-                                                                   "strength": 2}]}},
-         ["schedule", "increase"]),
+        (
+            {
+                "feedback": {
+                    "schedule": [{"time": "2 ms", "strength": 1}, {"time": "1 ms", "strength": 2}]
+                }
+            },
+            ["schedule", "increase"],
+        ),
     ],
 )
 def test_bad_config_names_key_value_and_rule(data, words):

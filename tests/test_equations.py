@@ -62,8 +62,9 @@ def test_euler_form_equals_lagrangian(lagrange_acc, theta, rng):
         gad = w3 - ald * math.cos(be)
         f = euler.make_rhs(s, w3)
         d = f(0.0, np.array([al, be, ga, ald, bed]))
-        add, bdd = lagrange_acc(al, be, ga, ald, bed, gad, s.inertia_perp, s.inertia_axial,
-                                s.depth, theta)
+        add, bdd = lagrange_acc(
+            al, be, ga, ald, bed, gad, s.inertia_perp, s.inertia_axial, s.depth, theta
+        )
         scale = abs(add) + abs(bdd) + s.omega**2
         assert d[3] == pytest.approx(add, abs=1e-12 * scale)
         assert d[4] == pytest.approx(bdd, abs=1e-12 * scale)
@@ -72,8 +73,10 @@ def test_euler_form_equals_lagrangian(lagrange_acc, theta, rng):
 
 def test_vector_form_equals_euler_form_pointwise(rng):
     """L' of the vector form = d/dt (I_x n x n' + I_z w3 n) along the Euler-form flow."""
-    s = System(trap=Trap(angular_frequency=2.19e6, ellipticity=math.pi / 8),
-               feedback=Feedback("xi+eta", 1e9))
+    s = System(
+        trap=Trap(angular_frequency=2.19e6, ellipticity=math.pi / 8),
+        feedback=Feedback("xi+eta", 1e9),
+    )
     for _ in range(10):
         al = rng.uniform(-0.5, 0.5)
         be = math.pi / 2 + rng.uniform(-0.5, 0.5)
@@ -84,9 +87,10 @@ def test_vector_form_equals_euler_form_pointwise(rng):
         nd = axis_rate_from_angles(al, be, ald, bed)
         # n'' by differentiating n' = J(a, b) (a', b') with a central difference in the angles
         h = 1e-10  # s; (omega h)^2 ~ 5e-8 truncation, ~1e-8 rounding
-        ndd = (axis_rate_from_angles(al + h * ald, be + h * bed, ald + h * dy[3], bed + h * dy[4])
-               - axis_rate_from_angles(al - h * ald, be - h * bed, ald - h * dy[3],
-                                       bed - h * dy[4])) / (2 * h)
+        ndd = (
+            axis_rate_from_angles(al + h * ald, be + h * bed, ald + h * dy[3], bed + h * dy[4])
+            - axis_rate_from_angles(al - h * ald, be - h * bed, ald - h * dy[3], bed - h * dy[4])
+        ) / (2 * h)
         Ldot_euler = s.inertia_perp * np.cross(n, ndd) + s.inertia_axial * w3 * nd
         L = s.inertia_perp * np.cross(n, nd) + s.inertia_axial * w3 * n
         dv = vector.make_rhs(s)(0.0, np.concatenate([n, L]))
@@ -100,8 +104,9 @@ def test_vector_form_equals_euler_form_pointwise(rng):
     [(0.0, "none", 0.0), (0.0, "py", 1e9), (4 * math.pi / 32, "xi+eta", 1e9)],
 )
 def test_vector_and_euler_trajectories_agree(theta, signal, chi):
-    s = System(trap=Trap(angular_frequency=2.19e6, ellipticity=theta),
-               feedback=Feedback(signal, chi))
+    s = System(
+        trap=Trap(angular_frequency=2.19e6, ellipticity=theta), feedback=Feedback(signal, chi)
+    )
     st = thermal_states(s, [0, 1], seed=3)
     t = np.linspace(0, 2e-4, 21)
     n1, L1 = integrate_reference(s, st, t, form="euler")

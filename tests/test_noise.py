@@ -48,15 +48,17 @@ def test_mean_free_path_numbers():
 def test_gas_given_as_mass():
     g = noise.resolve_gas("28.0134 u")
     assert g.molecular_mass == pytest.approx(N2.molecular_mass, rel=1e-12)
-    fm = noise.gas_damping_rates(PAPER, 1e-5, 300.0, 28.0134 * sc.atomic_mass,
-                                 regime="free_molecular")
+    fm = noise.gas_damping_rates(
+        PAPER, 1e-5, 300.0, 28.0134 * sc.atomic_mass, regime="free_molecular"
+    )
     ref = noise.gas_damping_rates(PAPER, 1e-5, 300.0, "N2", regime="free_molecular")
     assert fm == pytest.approx(ref, rel=1e-9)
     # a bare mass has no viscosity: the interpolation needs one
     with pytest.raises(ValueError, match="viscosity"):
         noise.gas_damping_rates(PAPER, 1e-5, 300.0, "28 u")
-    out = noise.gas_damping_rates(PAPER, 1e-5, 300.0, "28.0134 u",
-                                  viscosity=noise.gas_viscosity("N2", 300.0))
+    out = noise.gas_damping_rates(
+        PAPER, 1e-5, 300.0, "28.0134 u", viscosity=noise.gas_viscosity("N2", 300.0)
+    )
     assert out == pytest.approx(noise.gas_damping_rates(PAPER, 1e-5, 300.0, "N2"), rel=1e-9)
 
 
@@ -90,8 +92,9 @@ def test_interpolation_reduces_to_continuum(atm):
     # leading slip corrections: A1 Kn (translation), 3 A1 Kn (rotation)
     assert np.all(np.abs(interp / cont - 1.0) < 3.5 * kn)
     # and the continuum value does not depend on pressure
-    assert noise.gas_damping_rates(PAPER, 10 * p, 300.0, "N2", regime="continuum") == \
-        pytest.approx(tuple(cont), rel=1e-14)
+    assert noise.gas_damping_rates(PAPER, 10 * p, 300.0, "N2", regime="continuum") == pytest.approx(
+        tuple(cont), rel=1e-14
+    )
 
 
 def test_continuum_closed_form():
@@ -103,16 +106,22 @@ def test_continuum_closed_form():
 
 
 def test_slip_corrections_limits():
-    for f, slope in ((noise.slip_correction_translation, 9 / (4 * (1 + math.pi / 8))),
-                     (noise.slip_correction_rotation, 6.0)):
+    for f, slope in (
+        (noise.slip_correction_translation, 9 / (4 * (1 + math.pi / 8))),
+        (noise.slip_correction_rotation, 6.0),
+    ):
         assert f(0.0) == 1.0
         assert f(1e-6) == pytest.approx(1.0, abs=1e-5)
         assert f(1e7) / 1e7 == pytest.approx(slope, rel=1e-6)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.floats(-9.0, 6.0), st.floats(1.001, 100.0), st.floats(0.3, 1.0),
-       st.sampled_from(["N2", "air", "He"]))
+@given(
+    st.floats(-9.0, 6.0),
+    st.floats(1.001, 100.0),
+    st.floats(0.3, 1.0),
+    st.sampled_from(["N2", "air", "He"]),
+)
 def test_monotonic_in_pressure_and_bounded_by_both_limits(log_p, factor, sigma, gas):
     p = 10.0**log_p
     kw = dict(accommodation=sigma)
@@ -232,10 +241,12 @@ def test_dumbbell_damping_by_integration():
     R = PAPER.radius
     centres = [np.array([0, 0, R]), np.array([0, 0, -R])]
     wmag = 1e-3 * V_TH / R
-    _, tau_tumble = _rigid_body_load(centres, R, np.zeros(3), np.array([wmag, 0, 0]),
-                                     P_TEST, T_TEST, 1.0)
-    _, tau_spin = _rigid_body_load(centres, R, np.zeros(3), np.array([0, 0, wmag]),
-                                   P_TEST, T_TEST, 1.0)
+    _, tau_tumble = _rigid_body_load(
+        centres, R, np.zeros(3), np.array([wmag, 0, 0]), P_TEST, T_TEST, 1.0
+    )
+    _, tau_spin = _rigid_body_load(
+        centres, R, np.zeros(3), np.array([0, 0, wmag]), P_TEST, T_TEST, 1.0
+    )
     g_perp, g_par = noise.gas_damping_rates(PAPER, P_TEST, T_TEST, "N2", regime="free_molecular")
     assert -tau_tumble[0] / (PAPER.moment_of_inertia_perp * wmag) == pytest.approx(g_perp, rel=1e-6)
     assert -tau_spin[2] / (PAPER.moment_of_inertia_axial * wmag) == pytest.approx(g_par, rel=1e-6)
@@ -340,8 +351,13 @@ def _diffusion_by_angular_momentum_flux(particle, trap, n, e0, n_u=48, n_phi=96,
 
 @pytest.mark.parametrize(
     "theta, n",
-    [(0.0, (1, 0, 0)), (0.0, (0.8, 0.5, 0.33)), (math.pi / 8, (1, 0, 0)),
-     (math.pi / 8, (0.3, -0.7, 0.64)), (0.7, (0.0, 0.2, 1.0))],
+    [
+        (0.0, (1, 0, 0)),
+        (0.0, (0.8, 0.5, 0.33)),
+        (math.pi / 8, (1, 0, 0)),
+        (math.pi / 8, (0.3, -0.7, 0.64)),
+        (0.7, (0.0, 0.2, 1.0)),
+    ],
 )
 def test_shot_noise_diffusion_second_route(theta, n):
     trap = Trap(ellipticity=theta)
@@ -358,8 +374,9 @@ def test_shot_noise_needle_limit_is_photon_angular_momentum():
     trap = Trap()
     D = noise.shot_noise_diffusion(toy, trap, (1, 0, 0))
     g = noise.photon_scattering_rate(toy, trap, (1, 0, 0))
-    np.testing.assert_allclose(np.diag(D), [0, 0.5 * sc.hbar**2 * g, 0.5 * sc.hbar**2 * g],
-                               rtol=1e-12, atol=1e-70)
+    np.testing.assert_allclose(
+        np.diag(D), [0, 0.5 * sc.hbar**2 * g, 0.5 * sc.hbar**2 * g], rtol=1e-12, atol=1e-70
+    )
 
 
 def test_shot_noise_vanishes_for_isotropic_polarizability():
@@ -379,11 +396,13 @@ def test_shot_noise_closed_forms_at_equilibrium():
         k = 2 * math.pi / trap.wavelength
         K = sc.hbar * k**3 / (24 * math.pi * sc.epsilon_0) * abs(a_z - a_x) ** 2 * e0**2
         D = noise.shot_noise_diffusion(PAPER, trap)
-        np.testing.assert_allclose(D, np.diag([0, K * math.cos(theta) ** 2, K]),
-                                   rtol=1e-12, atol=1e-12 * K)
+        np.testing.assert_allclose(
+            D, np.diag([0, K * math.cos(theta) ** 2, K]), rtol=1e-12, atol=1e-12 * K
+        )
         rate = noise.shot_noise_heating_rate(PAPER, trap)
-        assert rate == pytest.approx(K * (1 + math.cos(theta) ** 2)
-                                     / (PAPER.moment_of_inertia_perp * sc.k), rel=1e-12)
+        assert rate == pytest.approx(
+            K * (1 + math.cos(theta) ** 2) / (PAPER.moment_of_inertia_perp * sc.k), rel=1e-12
+        )
     # linear polarisation: (hbar^2/2) Gamma_sc (da/alpha_z)^2 per short axis
     g = noise.photon_scattering_rate(PAPER, Trap())
     D = noise.shot_noise_diffusion(PAPER, Trap())
@@ -410,8 +429,9 @@ def test_scattering_torque_closed_form():
     k = 2 * math.pi / trap.wavelength
     tau = noise.scattering_torque(PAPER, trap)
     ref = k**3 * (a_z - a_x) ** 2 * trap.field_amplitude**2 / (12 * math.pi * sc.epsilon_0)
-    np.testing.assert_allclose(tau, [0, 0, ref * math.sin(th) * math.cos(th)], rtol=1e-12,
-                               atol=1e-12 * ref)
+    np.testing.assert_allclose(
+        tau, [0, 0, ref * math.sin(th) * math.cos(th)], rtol=1e-12, atol=1e-12 * ref
+    )
 
 
 def test_effective_field_amplitude():

@@ -77,7 +77,8 @@ def test_direct_frequency_and_elliptical_frequencies():
     assert math.sqrt(2 * A / 1.041e-31) == pytest.approx(2.19e6, rel=1e-12)
     th = math.pi / 8
     assert xi_frequency(2.19e6, th) ** 2 == pytest.approx(
-        2.19e6**2 * (math.cos(th) ** 2 - math.sin(th) ** 2), rel=1e-12)
+        2.19e6**2 * (math.cos(th) ** 2 - math.sin(th) ** 2), rel=1e-12
+    )
     assert eta_frequency(2.19e6, th) == pytest.approx(2.19e6 * math.cos(th), rel=1e-12)
 
 

@@ -24,9 +24,11 @@ def test_linear_cooling_stalls_near_kT():
     starts the survivor's energy |E+ - E-| of two iid exponentials is exponential with mean
     k_B T = 300 K (the paper: 312 K). chi = 1e8 s/m^2 completes the cooling in 20 ms (checked:
     the mean changes by < 1 % over the last 5 ms); the final state does not depend on chi."""
-    cfg = paper_config(run={"trajectories": 300, "duration": "20 ms", "seed": 4},
-                       feedback={"strength": "1e8 s/m^2"},
-                       output={"sample_interval": "5 ms", "variables": ["energy"]})
+    cfg = paper_config(
+        run={"trajectories": 300, "duration": "20 ms", "seed": 4},
+        feedback={"strength": "1e8 s/m^2"},
+        output={"sample_interval": "5 ms", "variables": ["energy"]},
+    )
     e = _final_energies(cfg)
     assert e[:, -1].mean() == pytest.approx(e[:, -2].mean(), rel=0.01)  # plateau reached
     mean, sem = e[:, -1].mean(), e[:, -1].std(ddof=1) / math.sqrt(e.shape[0])
@@ -40,10 +42,12 @@ def test_elliptical_cooling_goes_far_below():
     """Appendix C: with omega_eta > omega_xi every combination in C5 is positive: both modes cool.
     Tolerance: a factor 30 below the 600 K start after 20 ms at chi = 1e8 s/m^2 (the 80 ms,
     1e7 s/m^2 run reaches ~5 K)."""
-    cfg = paper_config(run={"trajectories": 100, "duration": "20 ms", "seed": 5},
-                       trap={"ellipticity": THETA_ELLIPTICAL},
-                       feedback={"signal": "xi+eta", "strength": "1e8 s/m^2"},
-                       output={"sample_interval": "10 ms", "variables": ["energy"]})
+    cfg = paper_config(
+        run={"trajectories": 100, "duration": "20 ms", "seed": 5},
+        trap={"ellipticity": THETA_ELLIPTICAL},
+        feedback={"signal": "xi+eta", "strength": "1e8 s/m^2"},
+        output={"sample_interval": "10 ms", "variables": ["energy"]},
+    )
     e = _final_energies(cfg)
     assert e[:, -1].mean() < e[:, 0].mean() / 30
     assert np.all(e[:, -1] < e[:, 0])
@@ -80,13 +84,16 @@ def test_psd_peaks_at_normal_modes_and_linear_cooling_removes_one(tmp_path):
     def height(name, when, mode):
         return float(rows[f"{name}: {when} peak near {mode}"]["note"].split()[1])
 
-    lin = [(height("linear", "before (0-4 ms)", m), height("linear", "after (76-80 ms)", m))
-           for m in ("omega_-", "omega_+")]
+    lin = [
+        (height("linear", "before (0-4 ms)", m), height("linear", "after (76-80 ms)", m))
+        for m in ("omega_-", "omega_+")
+    ]
     weak = min(range(2), key=lambda i: lin[i][0])
     assert lin[weak][1] < 1e-4 * lin[weak][0]
     for m in ("omega_-", "omega_+"):
         assert height("elliptical", "after (76-80 ms)", m) < 0.5 * height(
-            "elliptical", "before (0-4 ms)", m)
+            "elliptical", "before (0-4 ms)", m
+        )
 
 
 def test_single_signal_elliptical_feedback(tmp_path):

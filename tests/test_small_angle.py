@@ -71,8 +71,9 @@ def test_frequencies_are_eigenvalues_of_the_linear_system(wx, we, wc):
 def test_linear_frequencies_reduce_to_eqs_8_9():
     omega_big = np.sqrt(4 * OMEGA**2 + OMEGA_C**2)
     wp, wm = sa.normal_mode_frequencies(OMEGA, OMEGA, OMEGA_C)
-    np.testing.assert_allclose([wp, wm], [(omega_big + OMEGA_C) / 2, (omega_big - OMEGA_C) / 2],
-                               rtol=1e-14)
+    np.testing.assert_allclose(
+        [wp, wm], [(omega_big + OMEGA_C) / 2, (omega_big - OMEGA_C) / 2], rtol=1e-14
+    )
     k1, k2 = sa.kappas(OMEGA, OMEGA, OMEGA_C)
     np.testing.assert_allclose([k1, k2], [1.0, 1.0], rtol=1e-14)
     # limits: theta -> 0 is continuous, omega_c = 0 gives the degenerate kappa = 1
@@ -115,8 +116,9 @@ def test_frequencies_are_fft_peaks_of_a_simulated_trajectory(theta):
     period = 2 * np.pi / OMEGA
     dt = period / 16
     t = np.arange(0, 400 * period, dt)
-    traj = sa.simulate(np.array([0.05, 0.0, 0.0, 0.0]), (0.0, t[-1]), wx, we, wc, t_eval=t,
-                       rtol=1e-10)
+    traj = sa.simulate(
+        np.array([0.05, 0.0, 0.0, 0.0]), (0.0, t[-1]), wx, we, wc, t_eval=t, rtol=1e-10
+    )
     peaks = _fft_peaks(traj.xi, dt)
     wp, wm = sa.normal_mode_frequencies(wx, we, wc)
     np.testing.assert_allclose(peaks, [wm, wp], rtol=1e-4)
@@ -250,8 +252,12 @@ def test_conserved_quantity_equals_mode_amplitude_difference():
     dp, dm = rng.uniform(-np.pi, np.pi, 20), rng.uniform(-np.pi, np.pi, 20)
     state = sa.state_from_modes(Ap, Am, dp, dm, OMEGA, OMEGA, OMEGA_C)
     big = np.sqrt(4 * OMEGA**2 + OMEGA_C**2)
-    np.testing.assert_allclose(sa.conserved_quantity(*state, OMEGA_C),
-                               0.5 * big * (Ap**2 - Am**2), rtol=1e-10, atol=1e-18 * big)
+    np.testing.assert_allclose(
+        sa.conserved_quantity(*state, OMEGA_C),
+        0.5 * big * (Ap**2 - Am**2),
+        rtol=1e-10,
+        atol=1e-18 * big,
+    )
 
 
 @pytest.mark.parametrize("signal", ["xi", "xi+eta"])
@@ -317,8 +323,15 @@ def test_coefficients_reduce_to_eq23_and_are_positive():
     np.testing.assert_allclose(co.z3p + co.z3m, co.z3, rtol=1e-14)
 
 
-@pytest.mark.parametrize("wx, we, wc", [(WX, WE, OMEGA_C), (OMEGA, OMEGA, OMEGA_C),
-                                        (WX, WE, 0.7 * OMEGA), (1.2 * OMEGA, OMEGA, OMEGA_C)])
+@pytest.mark.parametrize(
+    "wx, we, wc",
+    [
+        (WX, WE, OMEGA_C),
+        (OMEGA, OMEGA, OMEGA_C),
+        (WX, WE, 0.7 * OMEGA),
+        (1.2 * OMEGA, OMEGA, OMEGA_C),
+    ],
+)
 def test_cycle_average_closed_forms_against_exact_phase_average(wx, we, wc):
     """Second route for the algebra: average the instantaneous power -I chi R^2 qq (a xi xi' +
     b eta eta') and the per-mode powers -I chi R^2 qq (a xi xi'_pm + b eta eta'_pm) over a uniform
@@ -360,8 +373,14 @@ def _measured_power(signal, wx, we, wc, Ap, Am, n_periods=30, target=1e-3, n_gri
     e0 = sa.energy(*y0, INERTIA, wx, we)
     # chi from the analytic rate scale, so the relative change is ~target
     ref = sa.cooling_coefficients(INERTIA, wx, we, wc, 1.0, RADIUS)
-    scale = max(ref.y1 * Ap**4, ref.y2 * Am**4, ref.z1 * Ap**4, ref.z2 * Am**4,
-                ref.y3 * (Ap * Am) ** 2, 1e-300)
+    scale = max(
+        ref.y1 * Ap**4,
+        ref.y2 * Am**4,
+        ref.z1 * Ap**4,
+        ref.z2 * Am**4,
+        ref.y3 * (Ap * Am) ** 2,
+        1e-300,
+    )
     chi = target * e0.mean() / (scale * window)
     traj = sa.simulate(y0, (0.0, window), wx, we, wc, chi, RADIUS, signal, t_eval=[0.0, window])
     y1 = traj.y[..., -1]
@@ -376,8 +395,10 @@ def _measured_power(signal, wx, we, wc, Ap, Am, n_periods=30, target=1e-3, n_gri
     em1 = sa.mode_energies(a1[0], a1[1], INERTIA, wx, we, wc)
     measured_modes = [np.mean(em1[i] - em0[i]) / window for i in (0, 1)]
     # trapezoid averages of A+^4, A-^4, (A+A-)^2 over the window (to evaluate other formulas)
-    moments = [0.5 * np.mean(f(a0) + f(a1)) for f in (lambda x: x[0] ** 4, lambda x: x[1] ** 4,
-                                                      lambda x: (x[0] * x[1]) ** 2)]
+    moments = [
+        0.5 * np.mean(f(a0) + f(a1))
+        for f in (lambda x: x[0] ** 4, lambda x: x[1] ** 4, lambda x: (x[0] * x[1]) ** 2)
+    ]
     _measured_power.moments = moments
     return measured, sum(analytic_modes), measured_modes, analytic_modes, chi
 
@@ -411,8 +432,9 @@ def test_linear_single_mode_is_not_cooled():
     e0 = sa.energy(*y0, INERTIA, OMEGA, OMEGA)
     co = sa.cooling_coefficients(INERTIA, OMEGA, OMEGA, OMEGA_C, 1.0, RADIUS)
     chi = 1e-3 * e0.mean() / (co.y3 * 0.1**4 * window)
-    traj = sa.simulate(y0, (0, window), OMEGA, OMEGA, OMEGA_C, chi, RADIUS, "xi+eta",
-                       t_eval=[0, window])
+    traj = sa.simulate(
+        y0, (0, window), OMEGA, OMEGA, OMEGA_C, chi, RADIUS, "xi+eta", t_eval=[0, window]
+    )
     e1 = sa.energy(*traj.y[..., -1], INERTIA, OMEGA, OMEGA)
     assert abs(np.mean(e1 - e0)) < 1e-6 * e0.mean()
 

@@ -31,8 +31,9 @@ def exact_mean_energy(system: System) -> float:
         M = quad(lambda x: du(x, 0.0) * math.exp(-du(x, 0.0)), 0, 1, epsabs=0, epsrel=1e-12)[0]
     else:
         Z = dblquad(lambda x, p: math.exp(-du(x, p)), 0, 2 * math.pi, 0, 1, epsrel=1e-10)[0]
-        M = dblquad(lambda x, p: du(x, p) * math.exp(-du(x, p)), 0, 2 * math.pi, 0, 1,
-                    epsrel=1e-10)[0]
+        M = dblquad(
+            lambda x, p: du(x, p) * math.exp(-du(x, p)), 0, 2 * math.pi, 0, 1, epsrel=1e-10
+        )[0]
     return system.temperature * (1.0 + M / Z)
 
 

@@ -44,17 +44,29 @@ class _Progress:
     """A rich progress bar: trajectories done, trajectory-ms per second, ETA."""
 
     def __init__(self, total: int, duration_ms: float, quiet: bool) -> None:
-        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
 
         self.duration_ms = duration_ms
         self.enabled = not quiet and err.is_terminal
         self.start = time.perf_counter()
         self.first: int | None = None
         self.bar = Progress(
-            TextColumn("[bold]trajectories"), BarColumn(), MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn(), console=err, disable=not self.enabled,
+            TextColumn("[bold]trajectories"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=err,
+            disable=not self.enabled,
         )
         self.task = self.bar.add_task("run", total=total, rate="")
 
@@ -78,10 +90,17 @@ class _Progress:
 def run(
     config: ConfigArg = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="results file (.nc)")] = Path(
-        "nanorotor-results/results.nc"),
-    workers: Annotated[int | None, typer.Option(help="threads/processes; default all cores")] = None,
-    chunk_size: Annotated[int | None, typer.Option(help="trajectories per checkpointed chunk")] = None,
-    resume: Annotated[bool, typer.Option(help="reuse finished chunks of an interrupted run")] = False,
+        "nanorotor-results/results.nc"
+    ),
+    workers: Annotated[
+        int | None, typer.Option(help="threads/processes; default all cores")
+    ] = None,
+    chunk_size: Annotated[
+        int | None, typer.Option(help="trajectories per checkpointed chunk")
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option(help="reuse finished chunks of an interrupted run")
+    ] = False,
     figures: Annotated[bool, typer.Option(help="write summary figures beside the output")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
 ) -> None:
@@ -98,12 +117,15 @@ def run(
 
     t0 = time.perf_counter()
     with _Progress(cfg.run.trajectories, cfg.run.duration * 1e3, quiet) as prog:
-        run_ensemble(cfg, output, workers=workers, chunk_size=chunk_size, resume=resume,
-                     progress=prog)
+        run_ensemble(
+            cfg, output, workers=workers, chunk_size=chunk_size, resume=resume, progress=prog
+        )
     wall = time.perf_counter() - t0
     if not quiet:
-        err.print(f"wrote {output} ({cfg.run.trajectories} trajectories x "
-                  f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)")
+        err.print(
+            f"wrote {output} ({cfg.run.trajectories} trajectories x "
+            f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)"
+        )
     if figures and "energy" in cfg.output.variables:
         import xarray as xr
 
@@ -155,7 +177,8 @@ def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:
         from .trap import libration_frequency, potential_depth
 
         w_laser = libration_frequency(
-            potential_depth(p.polarizability_anisotropy, s.trap.field_amplitude), s.inertia_perp)
+            potential_depth(p.polarizability_anisotropy, s.trap.field_amplitude), s.inertia_perp
+        )
         q["omega (from laser, not used)"] = (w_laser, "rad/s")
     return q
 
@@ -187,9 +210,13 @@ def detect(
     config: ConfigArg = None,
     alpha: Annotated[float, typer.Option(help="Euler angle alpha (rad)")] = 0.0,
     beta: Annotated[float, typer.Option(help="Euler angle beta (rad)")] = 1.5707963267948966,
-    offset: Annotated[str | None, typer.Option(
-        help="axial offset of the particle, e.g. '400 nm' (m if bare); "
-             "default: the radiation-pressure offset of Eq. 19")] = None,
+    offset: Annotated[
+        str | None,
+        typer.Option(
+            help="axial offset of the particle, e.g. '400 nm' (m if bare); "
+            "default: the radiation-pressure offset of Eq. 19"
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object (watts)")] = False,
 ) -> None:
     """Detector signals P45 (45-degree PBS) and Px (split detector) for one orientation."""
@@ -210,8 +237,13 @@ def detect(
         except ValueError as exc:
             _bad(f"--offset: {exc}")
     sig = detector_signals(alpha, beta, particle=p, trap=trap, offset=z)
-    res = {"p45": float(sig["p45"]), "px": float(sig["px"]), "offset": z,
-           "p45_homodyne": float(sig["p45_homodyne"]), "px_homodyne": float(sig["px_homodyne"])}
+    res = {
+        "p45": float(sig["p45"]),
+        "px": float(sig["px"]),
+        "offset": z,
+        "p45_homodyne": float(sig["p45_homodyne"]),
+        "px_homodyne": float(sig["px_homodyne"]),
+    }
     if as_json:
         print(json.dumps(res))
         return
@@ -223,10 +255,12 @@ def detect(
 @app.command()
 def reproduce(
     target: Annotated[str, typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | all")] = "all",
-    trajectories: Annotated[int | None, typer.Option(
-        help="trajectories per ensemble; default: the paper's counts")] = None,
+    trajectories: Annotated[
+        int | None, typer.Option(help="trajectories per ensemble; default: the paper's counts")
+    ] = None,
     out_dir: Annotated[Path, typer.Option("--out", help="output folder")] = Path(
-        "nanorotor-results/reproduce"),
+        "nanorotor-results/reproduce"
+    ),
     seed: Annotated[int, typer.Option(help="random seed")] = 1,
     workers: Annotated[int | None, typer.Option(help="threads; default all cores")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress display")] = False,
@@ -245,13 +279,29 @@ def reproduce(
         if not quiet:
             err.print(f"[bold]reproduce {name}[/] ...")
         with _Progress(1, 0.0, quiet) as prog:
+
             def progress(done, total, _p=prog):
                 _p.bar.update(_p.task, completed=done, total=total)
 
-            do_reproduce(name, out_dir, trajectories=trajectories, seed=seed, workers=workers,
-                         progress=progress)
+            do_reproduce(
+                name,
+                out_dir,
+                trajectories=trajectories,
+                seed=seed,
+                workers=workers,
+                progress=progress,
+            )
     if not quiet:
         err.print(f"wrote {out_dir}/summary.md and figures ({time.perf_counter() - t0:.0f} s)")
+
+
+def _register_sweep() -> None:
+    from .sweep import sweep_command
+
+    app.command("sweep")(sweep_command)
+
+
+_register_sweep()
 
 
 def _is_number(text: str) -> bool:

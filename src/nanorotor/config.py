@@ -72,10 +72,14 @@ class ParticleConfig(_Section):
 
     def build(self):
         if self.shape == "dumbbell":
-            return Dumbbell(self.radius if self.radius is not None else 85e-9, self.density,
-                            self.refractive_index)
-        return Spheroid(self.semi_axis_long, self.semi_axis_short, self.density,
-                        self.refractive_index)
+            return Dumbbell(
+                self.radius if self.radius is not None else 85e-9,
+                self.density,
+                self.refractive_index,
+            )
+        return Spheroid(
+            self.semi_axis_long, self.semi_axis_short, self.density, self.refractive_index
+        )
 
 
 class TrapConfig(_Section):
@@ -86,8 +90,13 @@ class TrapConfig(_Section):
     angular_frequency: AngularFrequency | None = Field(default=None, gt=0)
 
     def build(self) -> Trap:
-        return Trap(self.wavelength, self.power, self.numerical_aperture, self.ellipticity,
-                    self.angular_frequency)
+        return Trap(
+            self.wavelength,
+            self.power,
+            self.numerical_aperture,
+            self.ellipticity,
+            self.angular_frequency,
+        )
 
 
 class ScheduleEntry(_Section):
@@ -108,8 +117,9 @@ class FeedbackConfig(_Section):
         return self
 
     def build(self) -> Feedback:
-        return Feedback(self.signal, self.strength,
-                        tuple((e.time, e.strength) for e in self.schedule))
+        return Feedback(
+            self.signal, self.strength, tuple((e.time, e.strength) for e in self.schedule)
+        )
 
 
 class EnvironmentConfig(_Section):
@@ -176,8 +186,12 @@ class Config(_Section):
     # --- derived -------------------------------------------------------------------------
     def system(self) -> System:
         """The physical system this config describes."""
-        return System(self.particle.build(), self.trap.build(), self.feedback.build(),
-                      self.environment.temperature)
+        return System(
+            self.particle.build(),
+            self.trap.build(),
+            self.feedback.build(),
+            self.environment.temperature,
+        )
 
     @property
     def n_samples(self) -> int:

@@ -46,8 +46,9 @@ def initial_states(config: Config, system: System, indices) -> EulerStates:
     return thermal_states(system, idx, config.run.seed)
 
 
-def integrate_states(config: Config, system: System, states: EulerStates, times: np.ndarray,
-                     workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def integrate_states(
+    config: Config, system: System, states: EulerStates, times: np.ndarray, workers: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """(n, L) samples (N, S, 3) of ``states`` with the config's method."""
     if config.run.method == "reference":
         from .integrators.reference import integrate_reference
@@ -55,8 +56,9 @@ def integrate_states(config: Config, system: System, states: EulerStates, times:
         return integrate_reference(system, states, times)
     from .integrators.fast import integrate_fast
 
-    return integrate_fast(system, states, times, steps_per_period=config.run.steps_per_period,
-                          workers=workers)
+    return integrate_fast(
+        system, states, times, steps_per_period=config.run.steps_per_period, workers=workers
+    )
 
 
 def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
@@ -79,9 +81,15 @@ def file_attrs(config: Config) -> dict:
     }
 
 
-def run_ensemble(config: Config, output: str | Path, *, workers: int | None = None,
-                 chunk_size: int | None = None, resume: bool = False,
-                 progress: ProgressFn | None = None) -> Path:
+def run_ensemble(
+    config: Config,
+    output: str | Path,
+    *,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    resume: bool = False,
+    progress: ProgressFn | None = None,
+) -> Path:
     """Run the ensemble the config describes and write ``output`` (netCDF).
 
     Finished chunks are checkpointed beside the output; with ``resume`` they are reused.
@@ -116,7 +124,14 @@ def run_ensemble(config: Config, output: str | Path, *, workers: int | None = No
             done += len(idx)
             if progress:
                 progress(done, N)
-    assemble(store, n_chunks, output, config.output.variables, config.sample_times(), N,
-             file_attrs(config))
+    assemble(
+        store,
+        n_chunks,
+        output,
+        config.output.variables,
+        config.sample_times(),
+        N,
+        file_attrs(config),
+    )
     store.remove()
     return output

@@ -102,9 +102,7 @@ class Feedback:
     @property
     def active(self) -> bool:
         """Whether any feedback is applied at any time."""
-        return self.signal != "none" and (
-            self.strength > 0 or any(s > 0 for _, s in self.schedule)
-        )
+        return self.signal != "none" and (self.strength > 0 or any(s > 0 for _, s in self.schedule))
 
     @property
     def breakpoints(self) -> tuple[float, ...]:

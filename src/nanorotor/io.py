@@ -96,8 +96,9 @@ def _create_vars(f, variables, times, n_traj):
     return out
 
 
-def assemble(store: ChunkStore, n_chunks: int, output: Path, variables, times, n_traj,
-             attrs: dict) -> None:
+def assemble(
+    store: ChunkStore, n_chunks: int, output: Path, variables, times, n_traj, attrs: dict
+) -> None:
     """Stream all chunk files into ``output`` atomically (via ``output.partial``)."""
     output = Path(output)
     tmp = output.with_name(output.name + ".partial")

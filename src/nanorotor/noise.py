@@ -133,12 +133,15 @@ _U = sc.physical_constants["atomic mass constant"][0]
 #: atomic weights (N2 = 2 x 14.0067, He = 4.002602); dry air 28.9644 g/mol (U.S. Standard
 #: Atmosphere 1976).
 GASES: dict[str, Gas] = {
-    "N2": Gas("N2", 28.0134 * _U, "sutherland", 1.663e-5, 273.0, 107.0,
-              source="White (2006) Table 1-2"),
-    "air": Gas("air", 28.9644 * _U, "sutherland", 1.716e-5, 273.0, 111.0,
-               source="White (2006) Table 1-2"),
-    "He": Gas("He", 4.002602 * _U, "power", 1.865e-5, 273.0, exponent=0.66,
-              source="Bird (1994) App. A"),
+    "N2": Gas(
+        "N2", 28.0134 * _U, "sutherland", 1.663e-5, 273.0, 107.0, source="White (2006) Table 1-2"
+    ),
+    "air": Gas(
+        "air", 28.9644 * _U, "sutherland", 1.716e-5, 273.0, 111.0, source="White (2006) Table 1-2"
+    ),
+    "He": Gas(
+        "He", 4.002602 * _U, "power", 1.865e-5, 273.0, exponent=0.66, source="Bird (1994) App. A"
+    ),
 }
 
 #: Cunningham slip-correction constants of Allen & Raabe, J. Aerosol Sci. 16, 57 (1985)
@@ -149,8 +152,9 @@ ALLEN_RAABE = (1.142, 0.558, 0.999)
 
 
 def _allowed_gases() -> str:
-    return (f"a named gas ({', '.join(GASES)}), a molecular mass in kg, or a mass string "
-            "such as '28 u'")
+    return (
+        f"a named gas ({', '.join(GASES)}), a molecular mass in kg, or a mass string such as '28 u'"
+    )
 
 
 def resolve_gas(gas: str | float | Gas = "N2", viscosity: float | None = None) -> Gas:
@@ -228,7 +232,9 @@ def mean_thermal_speed(molecular_mass: float, temperature: float) -> float:
 
 
 def mean_free_path(
-    pressure: float, gas_temperature: float = 300.0, gas: str | float | Gas = "N2",
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
     viscosity: float | None = None,
 ) -> float:
     """lambda = (mu / p) sqrt(pi k_B T / (2 m)) (m): the viscosity-based mean free path.
@@ -255,7 +261,10 @@ def _sphere_radius(particle) -> float:
 
 
 def knudsen_number(
-    particle, pressure: float, gas_temperature: float = 300.0, gas: str | float | Gas = "N2",
+    particle,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
     viscosity: float | None = None,
 ) -> float:
     """Kn = lambda / R (dimensionless), R the radius of one sphere of the dumbbell."""
@@ -316,8 +325,11 @@ def _cunningham(kn: float, c1: float, c2: float, c3: float) -> float:
 
 
 def sphere_friction_free_molecular(
-    radius: float, pressure: float, gas_temperature: float = 300.0,
-    gas: str | float | Gas = "N2", accommodation: float = 1.0,
+    radius: float,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
+    accommodation: float = 1.0,
 ) -> tuple[float, float]:
     """(f_t, f_r): free-molecular friction of a sphere, f_t in kg/s (F = -f_t v), f_r in
     kg m^2/s (tau = -f_r w).
@@ -356,8 +368,13 @@ _REGIMES = ("interpolated", "free_molecular", "continuum")
 
 
 def sphere_friction(
-    radius: float, pressure: float, gas_temperature: float = 300.0,
-    gas: str | float | Gas = "N2", *, regime: str = "interpolated", accommodation: float = 1.0,
+    radius: float,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
+    *,
+    regime: str = "interpolated",
+    accommodation: float = 1.0,
     viscosity: float | None = None,
 ) -> tuple[float, float]:
     """(f_t, f_r) of one sphere (kg/s, kg m^2/s) in the chosen ``regime``:
@@ -385,8 +402,14 @@ def sphere_friction(
 
 
 def gas_damping_rates(
-    particle, pressure: float, gas_temperature: float = 300.0, gas: str | float | Gas = "N2",
-    *, regime: str = "interpolated", accommodation: float = 1.0, viscosity: float | None = None,
+    particle,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
+    *,
+    regime: str = "interpolated",
+    accommodation: float = 1.0,
+    viscosity: float | None = None,
 ) -> tuple[float, float]:
     """(Gamma_perp, Gamma_par) (1/s), dL/dt = -Gamma I omega, for a :class:`Dumbbell`.
 
@@ -398,15 +421,25 @@ def gas_damping_rates(
         Gamma_par = (10/pi) p / (rho R vbar),   Gamma_perp = (5/14)(3 + pi/4)(8/pi) p/(rho R vbar).
     """
     R = _sphere_radius(particle)
-    f_t, f_r = sphere_friction(R, pressure, gas_temperature, gas, regime=regime,
-                               accommodation=accommodation, viscosity=viscosity)
+    f_t, f_r = sphere_friction(
+        R,
+        pressure,
+        gas_temperature,
+        gas,
+        regime=regime,
+        accommodation=accommodation,
+        viscosity=viscosity,
+    )
     g_perp = 2.0 * (f_t * R**2 + f_r) / particle.moment_of_inertia_perp
     g_par = 2.0 * f_r / particle.moment_of_inertia_axial
     return g_perp, g_par
 
 
 def gas_diffusion(
-    particle, pressure: float, gas_temperature: float = 300.0, gas: str | float | Gas = "N2",
+    particle,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
     **kwargs,
 ) -> tuple[float, float]:
     """(D_perp, D_par) = (Gamma_perp I_x, Gamma_par I_z) k_B T_gas (kg^2 m^4 s^-3).
@@ -418,8 +451,10 @@ def gas_diffusion(
     """
     T = _check_temperature(gas_temperature)
     g_perp, g_par = gas_damping_rates(particle, pressure, T, gas, **kwargs)
-    return (g_perp * particle.moment_of_inertia_perp * sc.k * T,
-            g_par * particle.moment_of_inertia_axial * sc.k * T)
+    return (
+        g_perp * particle.moment_of_inertia_perp * sc.k * T,
+        g_par * particle.moment_of_inertia_axial * sc.k * T,
+    )
 
 
 def _unit_axis(n) -> np.ndarray:
@@ -429,8 +464,14 @@ def _unit_axis(n) -> np.ndarray:
     return n / np.linalg.norm(n)
 
 
-def gas_damping_matrix(particle, n, pressure: float, gas_temperature: float = 300.0,
-                       gas: str | float | Gas = "N2", **kwargs) -> np.ndarray:
+def gas_damping_matrix(
+    particle,
+    n,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
+    **kwargs,
+) -> np.ndarray:
     """Lab-frame 3x3 matrix G (1/s) with dL/dt = -G L for symmetry axis n:
     G = Gamma_perp (1 - n n) + Gamma_par n n (L = I_x w_perp + I_z w_par)."""
     n = _unit_axis(n)
@@ -439,8 +480,14 @@ def gas_damping_matrix(particle, n, pressure: float, gas_temperature: float = 30
     return g_perp * (np.eye(3) - nn) + g_par * nn
 
 
-def gas_diffusion_matrix(particle, n, pressure: float, gas_temperature: float = 300.0,
-                         gas: str | float | Gas = "N2", **kwargs) -> np.ndarray:
+def gas_diffusion_matrix(
+    particle,
+    n,
+    pressure: float,
+    gas_temperature: float = 300.0,
+    gas: str | float | Gas = "N2",
+    **kwargs,
+) -> np.ndarray:
     """Lab-frame 3x3 torque-noise matrix D (kg^2 m^4 s^-3), <dL_i dL_j> = 2 D_ij dt:
     D = D_perp (1 - n n) + D_par n n."""
     n = _unit_axis(n)
@@ -465,7 +512,8 @@ def polarizability_tensor(particle, n) -> np.ndarray:
 def field_vector(ellipticity: float, field_amplitude: float) -> np.ndarray:
     """E = E0 (cos th, i sin th, 0) (V/m, complex), paper Sec. IV B."""
     return field_amplitude * np.array(
-        [math.cos(ellipticity), 1j * math.sin(ellipticity), 0.0], dtype=complex)
+        [math.cos(ellipticity), 1j * math.sin(ellipticity), 0.0], dtype=complex
+    )
 
 
 def effective_field_amplitude(particle, trap: Trap) -> float:
@@ -489,8 +537,9 @@ def _field(particle, trap: Trap, field_amplitude: float | None) -> float:
     return float(e0)
 
 
-def photon_scattering_rate(particle, trap: Trap, n=(1.0, 0.0, 0.0), *,
-                           field_amplitude: float | None = None) -> float:
+def photon_scattering_rate(
+    particle, trap: Trap, n=(1.0, 0.0, 0.0), *, field_amplitude: float | None = None
+) -> float:
     """Gamma_sc = P_sc / (hbar w) = k^3 |p|^2 / (12 pi eps0 hbar) (photons/s), with the radiated
     power of a point dipole P_sc = c k^4 |p|^2 / (12 pi eps0) (Jackson, *Classical
     Electrodynamics*, 3rd ed., Eq. 9.24) and p = alpha(n) E."""
@@ -500,8 +549,9 @@ def photon_scattering_rate(particle, trap: Trap, n=(1.0, 0.0, 0.0), *,
     return k**3 * float(np.vdot(p, p).real) / (12.0 * math.pi * sc.epsilon_0 * sc.hbar)
 
 
-def shot_noise_diffusion(particle, trap: Trap, n=(1.0, 0.0, 0.0), *,
-                         field_amplitude: float | None = None) -> np.ndarray:
+def shot_noise_diffusion(
+    particle, trap: Trap, n=(1.0, 0.0, 0.0), *, field_amplitude: float | None = None
+) -> np.ndarray:
     """Lab-frame shot-noise angular-momentum diffusion matrix D (kg^2 m^4 s^-3),
     <dL_i dL_j> = 2 D_ij dt, for symmetry axis n and E = E0 (cos th, i sin th, 0).
 
@@ -539,8 +589,9 @@ def shot_noise_diffusion(particle, trap: Trap, n=(1.0, 0.0, 0.0), *,
     return sc.hbar * k**3 / (24.0 * math.pi * sc.epsilon_0) * 0.5 * (D + D.T)
 
 
-def scattering_torque(particle, trap: Trap, n=(1.0, 0.0, 0.0), *,
-                      field_amplitude: float | None = None) -> np.ndarray:
+def scattering_torque(
+    particle, trap: Trap, n=(1.0, 0.0, 0.0), *, field_amplitude: float | None = None
+) -> np.ndarray:
     """Mean lab-frame torque (N m) carried by the scattered photons (the drift term of the same
     master equation): tau_j = (k^3 / (12 pi eps0)) Im(p^* . G_j). Zero for linear polarisation
     and for isotropic alpha; at n = x with elliptical light tau = (k^3 |da|^2 E0^2 / (12 pi
@@ -555,8 +606,7 @@ def scattering_torque(particle, trap: Trap, n=(1.0, 0.0, 0.0), *,
     return k**3 / (12.0 * math.pi * sc.epsilon_0) * (G @ np.conj(p)).imag
 
 
-def shot_noise_heating_rate(particle, trap: Trap, *,
-                            field_amplitude: float | None = None) -> float:
+def shot_noise_heating_rate(particle, trap: Trap, *, field_amplitude: float | None = None) -> float:
     """d<eps>/dt (K/s) at the equilibrium orientation n = x (the polarisation axis), where
     eps = (kinetic + potential energy of the libration - U_min) / k_B as in the paper.
 
@@ -570,8 +620,9 @@ def shot_noise_heating_rate(particle, trap: Trap, *,
     return (D[1, 1] + D[2, 2]) / (particle.moment_of_inertia_perp * sc.k)
 
 
-def shot_noise_phonon_rates(particle, trap: Trap, *,
-                            field_amplitude: float | None = None) -> tuple[float, float]:
+def shot_noise_phonon_rates(
+    particle, trap: Trap, *, field_amplitude: float | None = None
+) -> tuple[float, float]:
     """(dn_xi/dt, dn_eta/dt) (quanta/s) of the two libration modes at n = x.
 
     The kick about z (D_zz) drives n_y, the xi mode (omega_xi = omega sqrt(cos 2 th)); the kick

@@ -34,9 +34,11 @@ def observables(
     n: np.ndarray, L: np.ndarray, system: System, times: np.ndarray, variables=None
 ) -> dict[str, np.ndarray]:
     """Per-sample observables of (n, L) samples (N, S, 3) at ``times`` (S,)."""
-    names = set(variables) if variables is not None else {
-        "alpha", "beta", "energy", "p_y", "p_z", "tip_y", "tip_z"
-    }
+    names = (
+        set(variables)
+        if variables is not None
+        else {"alpha", "beta", "energy", "p_y", "p_z", "tip_y", "tip_z"}
+    )
     out: dict[str, np.ndarray] = {}
     if names & {"alpha", "beta"}:
         a, b = angles_from_axis(n)

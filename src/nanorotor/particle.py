@@ -34,7 +34,9 @@ __all__ = [
 ]
 
 
-def depolarization_factors_prolate(semi_axis_long: float, semi_axis_short: float) -> tuple[float, float]:
+def depolarization_factors_prolate(
+    semi_axis_long: float, semi_axis_short: float
+) -> tuple[float, float]:
     """Depolarization factors (L_perp, L_par) of a prolate spheroid (dimensionless).
 
     Bohren & Huffman Eq. 5.33. A sphere (equal axes) gives (1/3, 1/3).
@@ -134,7 +136,7 @@ class Spheroid:
 
     @property
     def polarizability_anisotropy(self) -> float:
-        """Re(alpha_z - alpha_x) in C m^2/V: sets the trap depth A = 1/4 (alpha_z - alpha_x) E0^2."""
+        """Re(alpha_z - alpha_x) in C m^2/V; sets the depth A = (alpha_z - alpha_x) E0^2 / 4."""
         a_perp, a_par = self.polarizability
         return float((a_par - a_perp).real)
 

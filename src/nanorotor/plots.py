@@ -31,13 +31,28 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
     hi = np.percentile(np.concatenate([e0, e1]), 99.5)
     bins = np.linspace(0, hi, 40)
     ax1.hist(e0, bins=bins, density=True, alpha=0.5, label=f"t = 0 (mean {e0.mean():.0f} K)")
-    ax1.hist(e1, bins=bins, density=True, alpha=0.5,
-             label=f"t = {t_ms[-1]:g} ms (mean {e1.mean():.3g} K)")
+    ax1.hist(
+        e1,
+        bins=bins,
+        density=True,
+        alpha=0.5,
+        label=f"t = {t_ms[-1]:g} ms (mean {e1.mean():.3g} K)",
+    )
     x = np.linspace(0, hi, 200)
-    ax1.plot(x, x * np.exp(-x / temperature) / temperature**2, "k--", lw=1,
-             label=rf"$\varepsilon e^{{-\varepsilon/{temperature:g}\,K}}$ (4 DOF)")
-    ax1.plot(x, np.exp(-x / temperature) / temperature, "k:", lw=1,
-             label=rf"$e^{{-\varepsilon/{temperature:g}\,K}}$ (2 DOF)")
+    ax1.plot(
+        x,
+        x * np.exp(-x / temperature) / temperature**2,
+        "k--",
+        lw=1,
+        label=rf"$\varepsilon e^{{-\varepsilon/{temperature:g}\,K}}$ (4 DOF)",
+    )
+    ax1.plot(
+        x,
+        np.exp(-x / temperature) / temperature,
+        "k:",
+        lw=1,
+        label=rf"$e^{{-\varepsilon/{temperature:g}\,K}}$ (2 DOF)",
+    )
     ax1.set_xlabel(r"$\varepsilon$ (K)")
     ax1.set_ylabel(r"$D(\varepsilon)$ (1/K)")
     ax1.legend(fontsize=8)
@@ -47,8 +62,9 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
     return path
 
 
-def plot_single_trajectory(ds: xr.Dataset, path: str | Path, trajectory: int = 0,
-                           window: float = 0.3e-3) -> Path:
+def plot_single_trajectory(
+    ds: xr.Dataset, path: str | Path, trajectory: int = 0, window: float = 0.3e-3
+) -> Path:
     """Tip trajectory (Fig. 2 style) over ``window`` s early and late, and energy vs time."""
     path = Path(path)
     d = ds.isel(trajectory=trajectory)
@@ -61,7 +77,7 @@ def plot_single_trajectory(ds: xr.Dataset, path: str | Path, trajectory: int = 0
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("Y/2R")
         ax.set_ylabel("Z/2R")
-        ax.set_title(f"tip, {label}: {t[sl][0]*1e3:.2f}-{t[sl][-1]*1e3:.2f} ms")
+        ax.set_title(f"tip, {label}: {t[sl][0] * 1e3:.2f}-{t[sl][-1] * 1e3:.2f} ms")
     axes[2].plot(t * 1e3, d["energy"].values)
     axes[2].set_xlabel("time (ms)")
     axes[2].set_ylabel(r"$\varepsilon$ (K)")

@@ -6,7 +6,8 @@ Euler angles in the z-y'-z'' convention (paper Appendix A). The symmetry axis in
 
 and the angular momentum L = I_x n x n' + I_z omega3 n (PHYSICS.md Sec. 2). Body rates (A7-A9):
 
-    omega1 = b' sin g - a' sin b cos g,  omega2 = b' cos g + a' sin b sin g,  omega3 = a' cos b + g'.
+    omega1 = b' sin g - a' sin b cos g,   omega2 = b' cos g + a' sin b sin g,
+    omega3 = a' cos b + g'.
 
 The energy the paper plots (Sec. IV A), in kelvin, evaluated with the *unmodulated* potential:
 
@@ -118,7 +119,9 @@ def energy_euler(alpha, beta, alpha_dot, beta_dot, inertia_perp, depth, elliptic
     """epsilon (K) from Euler angles: [1/2 I_x (b'^2 + a'^2 sin^2 b) + U - U_min] / k_B."""
     kinetic = 0.5 * inertia_perp * (beta_dot**2 + alpha_dot**2 * np.sin(beta) ** 2)
     n = axis_from_angles(alpha, beta)
-    return (kinetic + potential(n, depth, ellipticity) - potential_minimum(depth, ellipticity)) / sc.k
+    return (
+        kinetic + potential(n, depth, ellipticity) - potential_minimum(depth, ellipticity)
+    ) / sc.k
 
 
 def tip_coordinates(n) -> tuple[np.ndarray, np.ndarray]:

@@ -48,8 +48,13 @@ class EulerStates:
     def to_vector(self, system: System) -> tuple[np.ndarray, np.ndarray]:
         """(n, L), each (N, 3)."""
         return euler_to_vector(
-            self.alpha, self.beta, self.alpha_dot, self.beta_dot, self.omega3,
-            system.inertia_perp, system.inertia_axial,
+            self.alpha,
+            self.beta,
+            self.alpha_dot,
+            self.beta_dot,
+            self.omega3,
+            system.inertia_perp,
+            system.inertia_axial,
         )
 
     def select(self, index) -> EulerStates:
@@ -78,7 +83,9 @@ def _sample_one(system: System, rng: np.random.Generator, kT: float) -> tuple[fl
     return float(alpha), float(beta), float(gamma), float(ad), float(bd), float(w3)
 
 
-def thermal_states(system: System, indices, seed: int, temperature: float | None = None) -> EulerStates:
+def thermal_states(
+    system: System, indices, seed: int, temperature: float | None = None
+) -> EulerStates:
     """Boltzmann states at ``temperature`` (default: the system's) for trajectory ``indices``."""
     T = system.temperature if temperature is None else temperature
     kT = sc.k * T
@@ -91,8 +98,15 @@ def thermal_states(system: System, indices, seed: int, temperature: float | None
     return EulerStates(*cols)
 
 
-def fixed_states(count: int, alpha: float, beta: float, gamma: float, alpha_dot: float,
-                 beta_dot: float, omega3: float) -> EulerStates:
+def fixed_states(
+    count: int,
+    alpha: float,
+    beta: float,
+    gamma: float,
+    alpha_dot: float,
+    beta_dot: float,
+    omega3: float,
+) -> EulerStates:
     """``count`` copies of one state."""
     vals = (alpha, beta, gamma, alpha_dot, beta_dot, omega3)
     return EulerStates(*(np.full(count, float(v)) for v in vals))

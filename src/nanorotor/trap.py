@@ -100,9 +100,7 @@ class Trap:
                 f"numerical_aperture must be in (0, 1], got {self.numerical_aperture!r}"
             )
         if not (0.0 <= self.ellipticity < math.pi / 4):
-            raise ValueError(
-                f"ellipticity (theta) must be in [0, pi/4), got {self.ellipticity!r}"
-            )
+            raise ValueError(f"ellipticity (theta) must be in [0, pi/4), got {self.ellipticity!r}")
         if self.angular_frequency is not None and not (
             math.isfinite(self.angular_frequency) and self.angular_frequency > 0
         ):

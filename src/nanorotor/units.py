@@ -1,4 +1,4 @@
-"""Unit strings in configs: a bare number is SI, a string carries its unit ("85 nm", "1e7 s/m^2")."""
+"""Unit strings in configs: a bare number is SI; a string carries its unit ("85 nm")."""
 
 from __future__ import annotations
 

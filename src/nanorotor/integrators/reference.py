@@ -23,7 +23,9 @@ __all__ = ["integrate_reference", "DEFAULT_RTOL"]
 DEFAULT_RTOL = 1e-12
 
 
-def _segments(times: np.ndarray, breakpoints: tuple[float, ...]) -> list[tuple[float, float, np.ndarray]]:
+def _segments(
+    times: np.ndarray, breakpoints: tuple[float, ...]
+) -> list[tuple[float, float, np.ndarray]]:
     """Split [t0, t_end] at breakpoints; each segment with its sample times."""
     t0, t1 = float(times[0]), float(times[-1])
     cuts = [t0] + [b for b in breakpoints if t0 < b < t1] + [t1]
@@ -44,7 +46,9 @@ def _solve(f, y0, times, breakpoints, rtol, atol):
             continue
         sol = solve_ivp(f, (a, b), y, method="DOP853", rtol=rtol, atol=atol, dense_output=True)
         if not sol.success:
-            raise RuntimeError(f"reference integration failed at t={sol.t[-1]:.6g} s: {sol.message}")
+            raise RuntimeError(
+                f"reference integration failed at t={sol.t[-1]:.6g} s: {sol.message}"
+            )
         if sel.size:
             out[k : k + sel.size] = sol.sol(sel).T
             k += sel.size
@@ -82,8 +86,9 @@ def integrate_reference(
             y0 = [s.alpha, s.beta, s.gamma, s.alpha_dot, s.beta_dot]
             atol = np.array([1e-15, 1e-15, 1e-15, 1e-15 * w, 1e-15 * w])
             y = _solve(f, y0, times, bps, rtol, atol)
-            n, L = euler_to_vector(y[:, 0], y[:, 1], y[:, 3], y[:, 4],
-                                   np.full(S, float(s.omega3)), I_x, I_z)
+            n, L = euler_to_vector(
+                y[:, 0], y[:, 1], y[:, 3], y[:, 4], np.full(S, float(s.omega3)), I_x, I_z
+            )
         elif form == "vector":
             f = vector_model.make_rhs(system)
             n0, L0 = s.to_vector(system)

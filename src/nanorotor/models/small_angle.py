@@ -284,9 +284,7 @@ def simulate(
     wp, _ = normal_mode_frequencies(omega_xi, omega_eta, omega_c)
     wp = float(wp)
     if atol is None:
-        scale = float(
-            np.max(np.sqrt(y0[0] ** 2 + y0[1] ** 2 + (y0[2] ** 2 + y0[3] ** 2) / wp**2))
-        )
+        scale = float(np.max(np.sqrt(y0[0] ** 2 + y0[1] ** 2 + (y0[2] ** 2 + y0[3] ** 2) / wp**2)))
         scale = scale if scale > 0 else 1.0
         atol_vec = np.empty_like(y0)
         atol_vec[:2] = rtol * scale
@@ -296,9 +294,7 @@ def simulate(
         atol_arg = atol
 
     def f(t: float, yflat: FloatArray) -> FloatArray:
-        return rhs(
-            t, yflat.reshape(y0.shape), omega_xi, omega_eta, omega_c, chi, R, signal
-        ).ravel()
+        return rhs(t, yflat.reshape(y0.shape), omega_xi, omega_eta, omega_c, chi, R, signal).ravel()
 
     sol = solve_ivp(
         f,
@@ -401,8 +397,8 @@ def energy(
     """
     xi, eta = np.asarray(xi, dtype=float), np.asarray(eta, dtype=float)
     xd, ed = np.asarray(xi_dot, dtype=float), np.asarray(eta_dot, dtype=float)
-    return 0.5 * inertia_perp * (
-        xd * xd + ed * ed + omega_xi**2 * xi * xi + omega_eta**2 * eta * eta
+    return (
+        0.5 * inertia_perp * (xd * xd + ed * ed + omega_xi**2 * xi * xi + omega_eta**2 * eta * eta)
     )
 
 

@@ -38,7 +38,9 @@ def rhs(t: float, y: np.ndarray, system: System) -> np.ndarray:
     fb = system.feedback
     if fb.active:
         chi = float(fb.strength_at(t))
-        m = max(0.0, 1.0 + chi * system.feedback_length**2 * float(signal_product(n, ndot, fb.signal)))
+        m = max(
+            0.0, 1.0 + chi * system.feedback_length**2 * float(signal_product(n, ndot, fb.signal))
+        )
     Ldot = m * torque(n, system.depth, system.ellipticity)
     return np.concatenate([ndot, Ldot])
 

@@ -12,8 +12,15 @@ TARGETS = ("fig2", "fig3", "fig4", "fig5", "checks")
 DEFAULT_TRAJECTORIES = {"fig2": 1, "fig3": 12000, "fig4": 1000, "fig5": 1, "checks": 200}
 
 
-def reproduce(target: str, out: Path, *, trajectories: int | None = None, seed: int = 1,
-              workers: int | None = None, progress=None) -> dict:
+def reproduce(
+    target: str,
+    out: Path,
+    *,
+    trajectories: int | None = None,
+    seed: int = 1,
+    workers: int | None = None,
+    progress=None,
+) -> dict:
     """Run one target (or "all"); write figures, data, summary.json and summary.md in ``out``."""
     import importlib
 
@@ -44,8 +51,10 @@ def _write(summary: dict, json_path: Path, md_path: Path) -> None:
     for name in TARGETS:
         if name in summary:
             entry = summary[name]
-            s = Summary(f"{name} ({entry['trajectories']} trajectories, seed {entry['seed']})",
-                        entry["rows"])
+            s = Summary(
+                f"{name} ({entry['trajectories']} trajectories, seed {entry['seed']})",
+                entry["rows"],
+            )
             parts.append(s.markdown())
             parts.extend(f"![{name}]({f})\n" for f in entry["figures"])
     md_path.write_text("\n".join(parts))

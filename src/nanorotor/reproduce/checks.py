@@ -27,7 +27,7 @@ from ..models import small_angle as sa
 from ..models.vector import axis_rate
 from ..plots import plt
 from ..state import energy_vector
-from .common import Summary, mean_sem, paper_config
+from .common import Summary, paper_config
 
 THETA_SINGLE = math.pi / 8
 
@@ -65,9 +65,8 @@ def _analytic_rates(s: Summary, workers) -> list[tuple[str, float, float]]:
     change over 0.5 ms (23 beat periods) divided by the time.
     """
     from ..feedback import Feedback
-    from ..integrators.fast import integrate_fast
+    from ..integrators.fast import integrate_vector
     from ..system import System
-    from ..thermal import EulerStates
     from ..trap import Trap
 
     Ap, Am, omega3, window = 0.01, 0.007, 1.0e6, 0.5e-3
@@ -75,48 +74,64 @@ def _analytic_rates(s: Summary, workers) -> list[tuple[str, float, float]]:
     dp, dm = (a.ravel() for a in np.meshgrid(phases, phases))
     results = []
     for label, (signal, theta, chi) in CONTROLLED.items():
-        sy = System(trap=Trap(angular_frequency=2.19e6, ellipticity=theta),
-                    feedback=Feedback(signal, chi))
+        sy = System(
+            trap=Trap(angular_frequency=2.19e6, ellipticity=theta), feedback=Feedback(signal, chi)
+        )
         n0, L0 = _states_from_modes(sy, omega3, np.full(dp.size, Ap), np.full(dp.size, Am), dp, dm)
-
-        class _Given(EulerStates):  # hand (n, L) straight to the fast route
-            def to_vector(self, system):
-                return n0, L0
-
-        st = _Given(*(np.zeros(dp.size) for _ in range(6)))
         t = np.linspace(0.0, window, 101)
-        n, L = integrate_fast(sy, st, t, workers=workers)
+        n, L = integrate_vector(sy, n0, L0, t, workers=workers)
         e = energy_vector(n, L, sy.inertia_perp, sy.depth, theta) * sc.k
         sim = float((e[:, -1] - e[:, 0]).mean() / window)
         wc = sy.omega_c(omega3)
         if theta == 0:
-            pred = float(sa.cooling_power_linear(sy.inertia_perp, sy.omega, wc, chi,
-                                                 sy.feedback_length, Ap, Am, signal=signal))
+            pred = float(
+                sa.cooling_power_linear(
+                    sy.inertia_perp, sy.omega, wc, chi, sy.feedback_length, Ap, Am, signal=signal
+                )
+            )
         else:
-            pred = float(sa.cooling_power_elliptical(signal, sy.inertia_perp, sy.omega_xi,
-                                                     sy.omega_eta, wc, chi, sy.feedback_length,
-                                                     Ap, Am))
+            pred = float(
+                sa.cooling_power_elliptical(
+                    signal,
+                    sy.inertia_perp,
+                    sy.omega_xi,
+                    sy.omega_eta,
+                    wc,
+                    chi,
+                    sy.feedback_length,
+                    Ap,
+                    Am,
+                )
+            )
         rel = abs(float((e[:, -1] - e[:, 0]).mean() / e[:, 0].mean()))
-        s.add(f"{label}: full model / analytic power", sim / pred,
-              note=f"analytic {pred:.4g} W; relative energy change in window {rel:.2g}")
+        s.add(
+            f"{label}: full model / analytic power",
+            sim / pred,
+            note=f"analytic {pred:.4g} W; relative energy change in window {rel:.2g}",
+        )
         results.append((label, sim, pred))
     return results
 
 
 def _eq24(s: Summary, trajectories, seed, workers):
     """L_x is exactly conserved under linear feedback; Eq. 24 is its small-angle form."""
-    cfg = paper_config(run={"trajectories": trajectories, "seed": seed, "duration": "2 ms"},
-                       feedback={"signal": "py", "strength": "1e9 s/m^2"},
-                       output={"sample_interval": "20 us", "variables": ["energy"]})
+    cfg = paper_config(
+        run={"trajectories": trajectories, "seed": seed, "duration": "2 ms"},
+        feedback={"signal": "py", "strength": "1e9 s/m^2"},
+        output={"sample_interval": "20 us", "variables": ["energy"]},
+    )
     sy = cfg.system()
     st = initial_states(cfg, sy, np.arange(trajectories))
     n, L = integrate_states(cfg, sy, st, cfg.sample_times(), workers=workers)
     Lx = L[..., 0]
     drift = float(np.max(np.abs(Lx - Lx[:, :1])) / np.max(np.abs(L)))
     e = energy_vector(n, L, sy.inertia_perp, sy.depth, 0.0)
-    s.add("Eq. 24: max |L_x(t) - L_x(0)| / max|L|, linear, py, chi=1e9, 2 ms", drift,
-          note=f"while <eps> went {e[:, 0].mean():.4g} K -> {e[:, -1].mean():.4g} K; "
-               "the torque n x (2A n_x x) has no x component")
+    s.add(
+        "Eq. 24: max |L_x(t) - L_x(0)| / max|L|, linear, py, chi=1e9, 2 ms",
+        drift,
+        note=f"while <eps> went {e[:, 0].mean():.4g} K -> {e[:, -1].mean():.4g} K; "
+        "the torque n x (2A n_x x) has no x component",
+    )
 
 
 def _slow_flow(signal, sy, wc, Ap0, Am0, t_end, t_eval):
@@ -126,8 +141,17 @@ def _slow_flow(signal, sy, wc, Ap0, Am0, t_end, t_eval):
 
     def f(_t, y):
         ap, am = math.sqrt(max(y[0], 0.0)), math.sqrt(max(y[1], 0.0))
-        pp, pm = sa.mode_cooling_powers(signal, sy.inertia_perp, sy.omega_xi, sy.omega_eta, wc,
-                                        sy.feedback.strength, sy.feedback_length, ap, am)
+        pp, pm = sa.mode_cooling_powers(
+            signal,
+            sy.inertia_perp,
+            sy.omega_xi,
+            sy.omega_eta,
+            wc,
+            sy.feedback.strength,
+            sy.feedback_length,
+            ap,
+            am,
+        )
         return [float(pp) / cp, float(pm) / cm]
 
     def blowup(_t, y):
@@ -143,10 +167,12 @@ def _slow_flow(signal, sy, wc, Ap0, Am0, t_end, t_eval):
 
 def _single_signal(out, trajectories, seed, workers, s: Summary, signal: str):
     long_ms = 320
-    cfg = paper_config(run={"trajectories": trajectories, "seed": seed,
-                            "duration": f"{long_ms} ms"},
-                       trap={"ellipticity": THETA_SINGLE}, feedback={"signal": signal},
-                       output={"sample_interval": "1 ms", "variables": ["energy"]})
+    cfg = paper_config(
+        run={"trajectories": trajectories, "seed": seed, "duration": f"{long_ms} ms"},
+        trap={"ellipticity": THETA_SINGLE},
+        feedback={"signal": signal},
+        output={"sample_interval": "1 ms", "variables": ["energy"]},
+    )
     sy = cfg.system()
     st = initial_states(cfg, sy, np.arange(trajectories))
     t = cfg.sample_times()
@@ -157,8 +183,9 @@ def _single_signal(out, trajectories, seed, workers, s: Summary, signal: str):
     wc = sy.omega_c(1.0) * st.omega3
     pred = np.empty_like(e)
     for k in range(trajectories):
-        Ap, Am, _, _ = sa.mode_amplitudes(xi[k], eta[k], xd[k], ed[k], sy.omega_xi,
-                                          sy.omega_eta, wc[k])
+        Ap, Am, _, _ = sa.mode_amplitudes(
+            xi[k], eta[k], xd[k], ed[k], sy.omega_xi, sy.omega_eta, wc[k]
+        )
         pred[k] = _slow_flow(signal, sy, wc[k], Ap, Am, t[-1], t)
     i80 = int(np.argmin(np.abs(t - 80e-3)))
     # beyond the lowest barrier of the potential the particle is no longer librating; with an
@@ -166,21 +193,35 @@ def _single_signal(out, trajectories, seed, workers, s: Summary, signal: str):
     barrier = sy.depth * math.cos(2 * sy.ellipticity) / sc.k
     escaped = ~(e < barrier)  # NaN/inf count as escaped
     e_fin = np.where(escaped, np.inf, e)
-    s.add(f"{signal} alone, theta=pi/8: median eps at t = 0", float(np.median(e[:, 0])),
-          unit="K", note=f"{trajectories} thermal trajectories, chi = 1e7 s/m^2")
+    s.add(
+        f"{signal} alone, theta=pi/8: median eps at t = 0",
+        float(np.median(e[:, 0])),
+        unit="K",
+        note=f"{trajectories} thermal trajectories, chi = 1e7 s/m^2",
+    )
     for i, label in ((i80, "80 ms"), (-1, f"{long_ms} ms")):
-        s.add(f"{signal} alone: median eps at {label} (full model)",
-              float(np.median(e_fin[:, i])), unit="K", paper="heats" if i == i80 else None)
-        s.add(f"{signal} alone: fraction hotter than at t = 0 at {label}",
-              float(np.mean(e_fin[:, i] > e[:, 0])),
-              note=f"escaped the trap (eps > {barrier:.3g} K): {np.mean(escaped[:, i]):.2f}")
+        s.add(
+            f"{signal} alone: median eps at {label} (full model)",
+            float(np.median(e_fin[:, i])),
+            unit="K",
+            paper="heats" if i == i80 else None,
+        )
+        s.add(
+            f"{signal} alone: fraction hotter than at t = 0 at {label}",
+            float(np.mean(e_fin[:, i] > e[:, 0])),
+            note=f"escaped the trap (eps > {barrier:.3g} K): {np.mean(escaped[:, i]):.2f}",
+        )
     pred_fin = np.where(np.isfinite(pred), pred, np.inf)
-    s.add(f"{signal} alone: fraction hotter at {long_ms} ms, slow flow of Eqs. 29-30",
-          float(np.mean(pred_fin[:, -1] > pred[:, 0])),
-          note="per-mode cycle-averaged powers integrated from each initial state")
+    s.add(
+        f"{signal} alone: fraction hotter at {long_ms} ms, slow flow of Eqs. 29-30",
+        float(np.mean(pred_fin[:, -1] > pred[:, 0])),
+        note="per-mode cycle-averaged powers integrated from each initial state",
+    )
     agree = np.mean((pred_fin[:, -1] > pred[:, 0]) == (e_fin[:, -1] > e[:, 0]))
-    s.add(f"{signal} alone: trajectories where full model and slow flow agree (heat/cool)",
-          float(agree))
+    s.add(
+        f"{signal} alone: trajectories where full model and slow flow agree (heat/cool)",
+        float(agree),
+    )
     ds = xr.Dataset(
         {"energy": (("trajectory", "time"), e), "energy_slow_flow": (("trajectory", "time"), pred)},
         coords={"time": t, "trajectory": np.arange(trajectories)},
@@ -203,14 +244,20 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
         for k in range(min(12, e.shape[0])):
             ax.semilogy(t * 1e3, e[k], lw=0.7, color=f"C{k % 10}")
             ax.semilogy(t * 1e3, pred[k], lw=0.7, ls="--", color=f"C{k % 10}")
-        ax.semilogy(t * 1e3, np.median(np.where(np.isfinite(e), e, np.inf), axis=0), "k", lw=2,
-                    label="ensemble median (full model)")
+        ax.semilogy(
+            t * 1e3,
+            np.median(np.where(np.isfinite(e), e, np.inf), axis=0),
+            "k",
+            lw=2,
+            label="ensemble median (full model)",
+        )
         ax.set_ylim(1e-2, 1e5)
         ax.axvline(80, color="0.5", ls=":")
         ax.set_xlabel("time (ms)")
         ax.set_ylabel(r"$\varepsilon$ (K)")
-        ax.set_title(rf"{signal} alone, $\theta=\pi/8$: full model (solid), Eqs. 29-30 (dashed)",
-                     fontsize=9)
+        ax.set_title(
+            rf"{signal} alone, $\theta=\pi/8$: full model (solid), Eqs. 29-30 (dashed)", fontsize=9
+        )
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "checks_single_signal.png", dpi=120)

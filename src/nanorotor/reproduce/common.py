@@ -18,10 +18,19 @@ __all__ = ["paper_config", "run_to_file", "Summary", "THETA_ELLIPTICAL"]
 THETA_ELLIPTICAL = 4 * math.pi / 32  #: Fig. 3(d), 4(a), 5(b)
 
 _PAPER = {
-    "particle": {"shape": "dumbbell", "radius": "85 nm", "density": "2000 kg/m^3",
-                 "refractive_index": 1.458},
-    "trap": {"wavelength": "1550 nm", "power": "500 mW", "numerical_aperture": 0.45,
-             "ellipticity": 0.0, "angular_frequency": 2.19e6},
+    "particle": {
+        "shape": "dumbbell",
+        "radius": "85 nm",
+        "density": "2000 kg/m^3",
+        "refractive_index": 1.458,
+    },
+    "trap": {
+        "wavelength": "1550 nm",
+        "power": "500 mW",
+        "numerical_aperture": 0.45,
+        "ellipticity": 0.0,
+        "angular_frequency": 2.19e6,
+    },
     "feedback": {"signal": "py", "strength": "1e7 s/m^2"},
     "environment": {"temperature": 300.0},
     "run": {"trajectories": 12000, "duration": "80 ms", "seed": 1, "method": "fast"},
@@ -40,8 +49,9 @@ def paper_config(**sections) -> Config:
     return parse_config(data, "(reproduce)")
 
 
-def run_to_file(config: Config, path: Path, *, workers: int | None = None,
-                progress=None, resume: bool = True) -> xr.Dataset:
+def run_to_file(
+    config: Config, path: Path, *, workers: int | None = None, progress=None, resume: bool = True
+) -> xr.Dataset:
     """Run (or reuse a finished identical run) and open the results file."""
     from ..ensemble import run_ensemble
 
@@ -63,20 +73,38 @@ class Summary:
     target: str
     rows: list[dict] = field(default_factory=list)
 
-    def add(self, quantity: str, ours: float, uncertainty: float | None = None, *,
-            paper: float | str | None = None, unit: str = "", note: str = "") -> None:
-        self.rows.append({
-            "quantity": quantity, "ours": _num(ours), "uncertainty": _num(uncertainty),
-            "paper": _num(paper) if not isinstance(paper, str) else paper, "unit": unit,
-            "note": note,
-        })
+    def add(
+        self,
+        quantity: str,
+        ours: float,
+        uncertainty: float | None = None,
+        *,
+        paper: float | str | None = None,
+        unit: str = "",
+        note: str = "",
+    ) -> None:
+        self.rows.append(
+            {
+                "quantity": quantity,
+                "ours": _num(ours),
+                "uncertainty": _num(uncertainty),
+                "paper": _num(paper) if not isinstance(paper, str) else paper,
+                "unit": unit,
+                "note": note,
+            }
+        )
 
     def markdown(self) -> str:
-        lines = [f"### {self.target}", "", "| quantity | ours | paper | unit | note |",
-                 "|---|---|---|---|---|"]
+        lines = [
+            f"### {self.target}",
+            "",
+            "| quantity | ours | paper | unit | note |",
+            "|---|---|---|---|---|",
+        ]
         for r in self.rows:
-            ours = _fmt(r["ours"]) + (f" ± {_fmt(r['uncertainty'])}" if r["uncertainty"]
-                                       is not None else "")
+            ours = _fmt(r["ours"]) + (
+                f" ± {_fmt(r['uncertainty'])}" if r["uncertainty"] is not None else ""
+            )
             paper = r["paper"] if isinstance(r["paper"], str) else _fmt(r["paper"])
             lines.append(f"| {r['quantity']} | {ours} | {paper} | {r['unit']} | {r['note']} |")
         return "\n".join(lines) + "\n"

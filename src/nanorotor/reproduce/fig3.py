@@ -16,7 +16,9 @@ def _hist(ax, e, T, dof, label):
     ax.hist(e, bins=np.linspace(0, hi, 50), density=True, color="0.6", label=label)
     x = np.linspace(0, hi, 300)
     if dof == 4:
-        ax.plot(x, x * np.exp(-x / T) / T**2, "b-", label=rf"$A\varepsilon e^{{-\varepsilon/{T:g}K}}$")
+        ax.plot(
+            x, x * np.exp(-x / T) / T**2, "b-", label=rf"$A\varepsilon e^{{-\varepsilon/{T:g}K}}$"
+        )
     elif dof == 2:
         ax.plot(x, np.exp(-x / T) / T, "b-", label=rf"$A e^{{-\varepsilon/{T:g}K}}$")
     ax.set_xlabel(r"$\varepsilon$ (K)")
@@ -28,9 +30,11 @@ def run(out: Path, trajectories: int = 12000, seed: int = 1, workers=None, progr
     out.mkdir(parents=True, exist_ok=True)
     T = 300.0
     lin = paper_config(run={"trajectories": trajectories, "seed": seed})
-    ell = paper_config(run={"trajectories": trajectories, "seed": seed},
-                       trap={"ellipticity": THETA_ELLIPTICAL},
-                       feedback={"signal": "xi+eta"})
+    ell = paper_config(
+        run={"trajectories": trajectories, "seed": seed},
+        trap={"ellipticity": THETA_ELLIPTICAL},
+        feedback={"signal": "xi+eta"},
+    )
     ds_l = run_to_file(lin, out / "fig3_linear.nc", workers=workers, progress=progress)
     ds_e = run_to_file(ell, out / "fig3_elliptical.nc", workers=workers, progress=progress)
     e0 = ds_l["energy"].isel(time=0).values
@@ -55,16 +59,30 @@ def run(out: Path, trajectories: int = 12000, seed: int = 1, workers=None, progr
 
     s = Summary("fig3")
     m, se = mean_sem(e0)
-    s.add("(b) mean initial energy", m, se, paper=602, unit="K",
-          note="exact canonical mean at omega=2.19e6 rad/s: 602.5 K (2 k_B T + k_B T^2/2A)")
+    s.add(
+        "(b) mean initial energy",
+        m,
+        se,
+        paper=602,
+        unit="K",
+        note="exact canonical mean at omega=2.19e6 rad/s: 602.5 K (2 k_B T + k_B T^2/2A)",
+    )
     ks = stats.kstest(e0, stats.gamma(a=2, scale=T).cdf)
-    s.add("(b) KS statistic vs A eps exp(-eps/300K)", ks.statistic, paper="(by eye)",
-          note=f"p = {ks.pvalue:.3g}")
+    s.add(
+        "(b) KS statistic vs A eps exp(-eps/300K)",
+        ks.statistic,
+        paper="(by eye)",
+        note=f"p = {ks.pvalue:.3g}",
+    )
     m, se = mean_sem(e_lin)
     s.add("(c) mean final energy, linear, py", m, se, paper=312, unit="K")
     ks = stats.kstest(e_lin, stats.expon(scale=T).cdf)
-    s.add("(c) KS statistic vs A exp(-eps/300K)", ks.statistic, paper="(by eye)",
-          note=f"p = {ks.pvalue:.3g}")
+    s.add(
+        "(c) KS statistic vs A exp(-eps/300K)",
+        ks.statistic,
+        paper="(by eye)",
+        note=f"p = {ks.pvalue:.3g}",
+    )
     m, se = mean_sem(e_ell)
     s.add("(d) mean final energy, theta=4pi/32, xi+eta", m, se, paper="~5", unit="K")
     s.add("(d) median final energy", float(np.median(e_ell)), unit="K")

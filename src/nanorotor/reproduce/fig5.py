@@ -35,9 +35,12 @@ def run(out: Path, trajectories: int = 1, seed: int = 1, workers=None, progress=
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     cases = (("linear", 0.0, "py"), ("elliptical", THETA_ELLIPTICAL, "xi+eta"))
     for ax, (name, th, sig) in zip(axes, cases, strict=True):
-        cfg = paper_config(run={"trajectories": 1, "seed": seed}, trap={"ellipticity": th},
-                           feedback={"signal": sig},
-                           output={"sample_interval": "0.5 us", "variables": ["p_y"]})
+        cfg = paper_config(
+            run={"trajectories": 1, "seed": seed},
+            trap={"ellipticity": th},
+            feedback={"signal": sig},
+            output={"sample_interval": "0.5 us", "variables": ["p_y"]},
+        )
         ds = run_to_file(cfg, out / f"fig5_{name}.nc", workers=workers, progress=progress)
         d = ds.isel(trajectory=0)
         t, py = d["time"].values, d["p_y"].values
@@ -45,16 +48,26 @@ def run(out: Path, trajectories: int = 1, seed: int = 1, workers=None, progress=
         system = cfg.system()
         wc = system.omega_c(float(d["omega3"]))
         wp, wm = normal_mode_frequencies(system.omega_xi, system.omega_eta, wc)
-        for label, sel, style in (("before (0-4 ms)", t < WINDOW, "C0"),
-                                  ("after (76-80 ms)", t > t[-1] - WINDOW, "C3")):
+        for label, sel, style in (
+            ("before (0-4 ms)", t < WINDOW, "C0"),
+            ("after (76-80 ms)", t > t[-1] - WINDOW, "C3"),
+        ):
             w, p = _psd(py[sel], dt)
             ax.semilogy(w / 1e6, p, color=style, lw=0.8, label=label)
             width = max(0.4 * abs(wc), 2e4)
             (w1, h1), (w2, h2) = _peaks(w, p, [(wm, width), (wp, width)])
-            s.add(f"{name}: {label} peak near omega_-", w1, unit="rad/s",
-                  note=f"height {h1:.3g} /Hz; analytic omega_- = {wm:.7g}")
-            s.add(f"{name}: {label} peak near omega_+", w2, unit="rad/s",
-                  note=f"height {h2:.3g} /Hz; analytic omega_+ = {wp:.7g}")
+            s.add(
+                f"{name}: {label} peak near omega_-",
+                w1,
+                unit="rad/s",
+                note=f"height {h1:.3g} /Hz; analytic omega_- = {wm:.7g}",
+            )
+            s.add(
+                f"{name}: {label} peak near omega_+",
+                w2,
+                unit="rad/s",
+                note=f"height {h2:.3g} /Hz; analytic omega_+ = {wp:.7g}",
+            )
         for wv in (wm, wp):
             ax.axvline(wv / 1e6, color="k", ls=":", lw=0.8)
         lo, hi = min(wm, wp) - 3 * abs(wc) - 5e4, max(wm, wp) + 3 * abs(wc) + 5e4
@@ -63,8 +76,11 @@ def run(out: Path, trajectories: int = 1, seed: int = 1, workers=None, progress=
         ax.set_ylim(top * 1e-12, top)
         ax.set_xlabel(r"$\omega$ ($10^6$ rad/s)")
         ax.set_ylabel(r"PSD of $p_y$ (1/Hz)")
-        ax.set_title(f"({'a' if th == 0 else 'b'}) {name}, signal {sig}; dotted: "
-                     r"$\omega_\pm$", fontsize=9)
+        ax.set_title(
+            f"({'a' if th == 0 else 'b'}) {name}, signal {sig}; dotted: "
+            r"$\omega_\pm$",
+            fontsize=9,
+        )
         ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "fig5.png", dpi=120)

@@ -1,0 +1,963 @@
+"""Parameter sweeps on Dask: ``nanorotor sweep CONFIG --output F.nc [--scheduler ADDRESS]``.
+
+A sweep is a base config plus a ``[sweep]`` table of swept parameters (dotted config keys)::
+
+    [sweep]
+    mode = "grid"                                              # or "zip"
+    trap.ellipticity = { start = 0, stop = 0.785, num = 9 }    # a range (linspace, both ends)
+    feedback.strength = ["1e7 s/m^2", "1e8 s/m^2"]             # a list; unit strings allowed
+
+Ranges take ``start``, ``stop`` and either ``num`` (``scale = "linear"`` or ``"log"``) or
+``step`` (start, start + step, ... up to stop). Every point is validated by
+:func:`~nanorotor.config.parse_config` before any work is submitted; a refusal names the
+parameter and the value.
+
+Data flow: plan (all points validated) -> chunks of trajectories of every point, each a pure
+function of (point config, trajectory indices) -> Dask futures (local cluster or a remote
+scheduler; ``retries`` and Dask's rescheduling of a lost worker's tasks) -> each finished chunk
+written atomically, on the client, to ``<output>.chunks/`` -> all chunks assembled in a fixed
+order into ``<output>.partial`` -> renamed to ``<output>``. The file therefore does not depend on
+the scheduler, the number of workers or the order in which chunks finish, and a killed client
+continues with ``resume=True`` from the chunks it had written.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import math
+import os
+import threading
+import tomllib
+import uuid
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from . import __version__
+from .config import Config, ConfigError, parse_config
+from .io import TIME_VARS, TRAJ_VARS, ChunkStore, config_fingerprint
+from .observables import VARIABLE_ATTRS
+
+__all__ = [
+    "SweepError",
+    "SweepParameter",
+    "SweepPlan",
+    "plan_sweep",
+    "run_sweep",
+    "sweep_command",
+    "load_sweep_config",
+]
+
+ProgressFn = Callable[[int, int], None]
+
+MODES = ("grid", "zip")
+RANGE_KEYS = ("start", "stop", "num", "step", "scale")
+#: keys a sweep may not vary: they change the shape of the arrays (or are not scalars)
+UNSWEEPABLE = {
+    "run.trajectories": "every point must have the same trajectory dimension",
+    "run.duration": "every point must have the same time dimension",
+    "output.sample_interval": "every point must have the same time dimension",
+    "output.variables": "every point must record the same variables",
+    "run.chunk_size": "the chunking does not change the results",
+    "feedback.schedule": "it is a list of entries, not a scalar",
+}
+
+SUMMARY_ATTRS: dict[str, dict[str, str]] = {
+    "final_energy_mean": {
+        "units": "K",
+        "long_name": "mean over trajectories of energy at the last sample (t = run.duration)",
+    },
+    "final_energy_sem": {
+        "units": "K",
+        "long_name": "standard error of final_energy_mean: std (ddof = 1) / sqrt(trajectories); "
+        "NaN for a single trajectory",
+    },
+    "initial_energy_mean": {"units": "K", "long_name": "mean over trajectories of energy at t = 0"},
+    "initial_energy_sem": {
+        "units": "K",
+        "long_name": "standard error of initial_energy_mean (ddof = 1); NaN for one trajectory",
+    },
+    "energy_mean": {"units": "K", "long_name": "mean over trajectories of energy, per sample"},
+    "clip_count_total": {
+        "units": "1",
+        "long_name": "sum over trajectories of clip_count (samples with 1 + chi R^2 q q' < 0)",
+    },
+    "clipped_trajectories": {
+        "units": "1",
+        "long_name": "number of trajectories with clip_count > 0",
+    },
+}
+
+
+class SweepError(ConfigError):
+    """A sweep that cannot be run; the message names the parameter (and value) and why."""
+
+
+# ---------------------------------------------------------------------------------------------
+# Plan: the swept parameters and every point's validated config
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepParameter:
+    """One swept config key and its values (resolved: SI numbers, as the point configs hold)."""
+
+    name: str  #: dotted config key, e.g. "trap.ellipticity"
+    values: tuple  #: resolved values, in sweep order
+    units: str | None  #: SI unit of the values; None for strings
+    spec: Any  #: the values as given (list or range table), JSON-safe
+
+    @property
+    def section(self) -> str:
+        return self.name.split(".", 1)[0]
+
+    @property
+    def key(self) -> str:
+        return self.name.split(".", 1)[1]
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A validated sweep: base config, parameters and the config of every point (C order)."""
+
+    base: Config
+    mode: str
+    parameters: tuple[SweepParameter, ...]
+    points: tuple[Config, ...]
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        """The sweep dimensions of the results file: one per parameter (grid) or ("point",)."""
+        return tuple(p.name for p in self.parameters) if self.mode == "grid" else ("point",)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        if self.mode == "grid":
+            return tuple(len(p.values) for p in self.parameters)
+        return (len(self.points),)
+
+    def index(self, i: int) -> tuple[int, ...]:
+        """The file index (along :attr:`dims`) of point ``i``."""
+        return tuple(int(j) for j in np.unravel_index(i, self.shape))
+
+    def point_values(self, i: int) -> dict[str, Any]:
+        """Parameter name -> value at point ``i``."""
+        idx = self.index(i)
+        if self.mode == "grid":
+            return {p.name: p.values[j] for p, j in zip(self.parameters, idx, strict=True)}
+        return {p.name: p.values[i] for p in self.parameters}
+
+    def description(self) -> dict:
+        """The sweep as stored in the file attrs (JSON)."""
+        return {
+            "mode": self.mode,
+            "dims": list(self.dims),
+            "points": len(self.points),
+            "parameters": [
+                {"name": p.name, "units": p.units, "values": list(p.values), "spec": p.spec}
+                for p in self.parameters
+            ],
+        }
+
+
+def _section_model(section: str):
+    field = Config.model_fields.get(section)
+    if field is None:
+        return None
+    ann = field.annotation
+    if isinstance(ann, type):
+        return ann
+    for arg in getattr(ann, "__args__", ()):  # InitialConfig | None
+        if isinstance(arg, type) and hasattr(arg, "model_fields"):
+            return arg
+    return None
+
+
+def _field_units(section: str, key: str) -> str | None:
+    """The SI unit a config key is given in ("rad", "s/m^2"; "1" for plain numbers)."""
+    from typing import get_args
+
+    field = _section_model(section).model_fields[key]
+
+    def unit_of(meta_list):
+        for meta in meta_list:
+            func = getattr(meta, "func", None)
+            for cell in getattr(func, "__closure__", None) or ():
+                if isinstance(cell.cell_contents, str):
+                    return cell.cell_contents
+        return None
+
+    found = unit_of(field.metadata)
+    stack = [field.annotation]
+    while found is None and stack:
+        ann = stack.pop()
+        found = unit_of(getattr(ann, "__metadata__", ()))
+        stack.extend(get_args(ann))
+    if found is not None:
+        return found
+    base = field.annotation
+    if base in (int, float):
+        return "1"
+    return None
+
+
+def _check_name(name: str) -> None:
+    parts = name.split(".")
+    if len(parts) != 2 or not all(parts):
+        raise SweepError(
+            f"sweep: unknown parameter {name!r}: parameters are dotted config keys "
+            "section.key, e.g. trap.ellipticity"
+        )
+    section, key = parts
+    model = _section_model(section)
+    if model is None:
+        sections = ", ".join(Config.model_fields)
+        raise SweepError(
+            f"sweep: unknown parameter {name!r}: no config section {section!r} "
+            f"(sections: {sections})"
+        )
+    if key not in model.model_fields:
+        keys = ", ".join(model.model_fields)
+        raise SweepError(
+            f"sweep: unknown parameter {name!r}: section [{section}] has no key "
+            f"{key!r} (keys: {keys})"
+        )
+    if name in UNSWEEPABLE:
+        raise SweepError(f"sweep: parameter {name!r} cannot be swept: {UNSWEEPABLE[name]}")
+
+
+def _is_range(value: Any) -> bool:
+    return isinstance(value, Mapping) and any(k in value for k in RANGE_KEYS)
+
+
+def _flatten(spec: Mapping) -> tuple[str, list[tuple[str, Any]]]:
+    """(mode, [(dotted name, values or range)]) of a [sweep] table (nested or quoted keys)."""
+    if not isinstance(spec, Mapping):
+        raise SweepError(f"sweep: expected a table of parameters, got {spec!r}")
+    mode = spec.get("mode", "grid")
+    if mode not in MODES:
+        raise SweepError(f"sweep: mode must be one of {', '.join(MODES)}, got {mode!r}")
+    params: list[tuple[str, Any]] = []
+
+    def walk(prefix: str, table: Mapping) -> None:
+        for k, v in table.items():
+            name = f"{prefix}.{k}" if prefix else str(k)
+            if isinstance(v, Mapping) and not _is_range(v):
+                walk(name, v)
+            else:
+                params.append((name, v))
+
+    walk("", {k: v for k, v in spec.items() if k != "mode"})
+    if not params:
+        raise SweepError(
+            "sweep: no parameters to sweep (add e.g. "
+            "trap.ellipticity = { start = 0, stop = 0.785, num = 9 })"
+        )
+    names = [n for n, _ in params]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise SweepError(f"sweep: parameter {sorted(dup)[0]!r} is given twice")
+    return mode, params
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _set(data: dict, name: str, value: Any) -> dict:
+    out = copy.deepcopy(data)
+    section, key = name.split(".", 1)
+    sec = out.get(section)
+    out[section] = dict(sec) if isinstance(sec, Mapping) else {}
+    out[section][key] = value
+    return out
+
+
+def _resolve_one(base_data: dict, name: str, value: Any) -> Any:
+    """The value as the validated config holds it (SI); refuses it naming parameter and value."""
+    if isinstance(value, list | tuple | Mapping) or value is None:
+        raise SweepError(f"sweep parameter {name!r}: value {value!r} is not a single value")
+    try:
+        cfg = parse_config(_set(base_data, name, value), f"(sweep point {name} = {value!r})")
+    except ConfigError as exc:
+        raise SweepError(f"sweep parameter {name!r}: value {value!r} is refused: {exc}") from None
+    section, key = name.split(".", 1)
+    resolved = getattr(getattr(cfg, section), key)
+    if isinstance(resolved, bool) or not isinstance(resolved, int | float | str):
+        raise SweepError(
+            f"sweep parameter {name!r}: value {value!r} resolves to {resolved!r}, "
+            "not a number or a string"
+        )
+    return resolved
+
+
+def _range_values(base_data: dict, name: str, spec: Mapping) -> list:
+    unknown = [k for k in spec if k not in RANGE_KEYS]
+    if unknown:
+        raise SweepError(
+            f"sweep parameter {name!r}: unknown range key {unknown[0]!r} "
+            f"(a range takes {', '.join(RANGE_KEYS)})"
+        )
+    for k in ("start", "stop"):
+        if k not in spec:
+            raise SweepError(
+                f"sweep parameter {name!r}: a range needs start and stop (missing {k})"
+            )
+    if ("num" in spec) == ("step" in spec):
+        raise SweepError(f"sweep parameter {name!r}: a range needs exactly one of num or step")
+    scale = spec.get("scale", "linear")
+    if scale not in ("linear", "log"):
+        raise SweepError(f"sweep parameter {name!r}: scale must be linear or log, got {scale!r}")
+
+    def end(v):  # a unit string is converted by the key's own validator
+        return v if isinstance(v, int | float) else _resolve_one(base_data, name, v)
+
+    start, stop = end(spec["start"]), end(spec["stop"])
+    for label, v in (("start", start), ("stop", stop)):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise SweepError(
+                f"sweep parameter {name!r}: range {label} must be a finite number "
+                f"or quantity, got {spec[label]!r}"
+            )
+    if "num" in spec:
+        num = spec["num"]
+        if isinstance(num, bool) or not isinstance(num, int):
+            raise SweepError(f"sweep parameter {name!r}: num must be an integer, got {num!r}")
+        if num < 1:
+            raise SweepError(
+                f"sweep parameter {name!r}: empty range: num must be >= 1, got num = {num}"
+            )
+        if scale == "log":
+            if start <= 0 or stop <= 0:
+                raise SweepError(
+                    f"sweep parameter {name!r}: a log range needs start, stop > 0 "
+                    f"(got {start!r}, {stop!r})"
+                )
+            vals = np.geomspace(float(start), float(stop), num)
+        else:
+            vals = np.linspace(float(start), float(stop), num)
+        if num > 1 and start == stop:
+            raise SweepError(
+                f"sweep parameter {name!r}: degenerate range: start = stop = "
+                f"{start!r} with num = {num} repeats one value"
+            )
+        return [float(v) for v in vals]
+    if scale == "log":
+        raise SweepError(f"sweep parameter {name!r}: a log range takes num, not step")
+    step = spec["step"]
+    if isinstance(step, str):
+        from .units import to_si
+
+        units = _field_units(*name.split(".", 1))
+        try:
+            step = to_si(step, units or "1")
+        except ValueError as exc:
+            raise SweepError(f"sweep parameter {name!r}: step {step!r}: {exc}") from None
+    if (
+        isinstance(step, bool)
+        or not isinstance(step, int | float)
+        or not step
+        or not math.isfinite(step)
+    ):
+        raise SweepError(f"sweep parameter {name!r}: step must be a nonzero number, got {step!r}")
+    n = math.floor((stop - start) / step * (1 + 1e-12) + 1e-9) + 1
+    if n < 1:
+        raise SweepError(
+            f"sweep parameter {name!r}: empty range: from {start!r} by {step!r} "
+            f"never reaches {stop!r}"
+        )
+    if all(isinstance(v, int) for v in (start, stop, step)):
+        return [start + k * step for k in range(n)]
+    return [float(start + k * step) for k in range(n)]
+
+
+def plan_sweep(base: Config | Mapping | str | Path, spec: Mapping | None = None) -> SweepPlan:
+    """Validate a sweep: every parameter, every value and every point; nothing is run.
+
+    ``base`` is a config (a :class:`Config`, a TOML-like dict or a TOML path); ``spec`` the
+    ``[sweep]`` table, or None to take it from the base. Raises :class:`SweepError`.
+    """
+    base_data, file_spec = _base_data(base)
+    if spec is None:
+        spec = file_spec
+    elif file_spec is not None:
+        raise SweepError("sweep: the base config has a [sweep] table and a sweep was also given")
+    if spec is None:
+        raise SweepError("sweep: no [sweep] table (add one with the parameters to sweep)")
+    try:
+        base_cfg = parse_config(base_data, "(sweep base)")
+    except ConfigError as exc:
+        raise SweepError(f"sweep: the base config is invalid: {exc}") from None
+    mode, raw = _flatten(spec)
+    params = []
+    for name, values in raw:
+        _check_name(name)
+        if _is_range(values):
+            given = _range_values(base_data, name, values)
+        elif isinstance(values, list | tuple):
+            given = list(values)
+            if not given:
+                raise SweepError(f"sweep parameter {name!r}: empty list of values")
+        else:
+            raise SweepError(
+                f"sweep parameter {name!r}: expected a list of values or a range "
+                f"{{ start, stop, num }}, got {values!r}"
+            )
+        resolved = tuple(_resolve_one(base_data, name, v) for v in given)
+        kinds = {type(v) for v in resolved}
+        if len(kinds) > 1 and not kinds <= {int, float}:
+            raise SweepError(f"sweep parameter {name!r}: values of mixed kinds {resolved!r}")
+        if float in kinds:
+            resolved = tuple(float(v) for v in resolved)
+        if mode == "grid" and len(set(resolved)) < len(resolved):
+            raise SweepError(
+                f"sweep parameter {name!r}: values repeat {list(resolved)!r}; a grid "
+                "dimension needs distinct values"
+            )
+        params.append(
+            SweepParameter(name, resolved, _field_units(*name.split(".", 1)), _json_safe(values))
+        )
+    if mode == "zip":
+        lengths = {p.name: len(p.values) for p in params}
+        if len(set(lengths.values())) > 1:
+            shown = ", ".join(f"{n} has {k}" for n, k in lengths.items())
+            raise SweepError(f"sweep: zip mode needs lists of equal length: {shown} values")
+        combos = [tuple(p.values[i] for p in params) for i in range(len(params[0].values))]
+    else:
+        combos = list(itertools.product(*(p.values for p in params)))
+    points = []
+    for combo in combos:
+        data = base_data
+        for p, v in zip(params, combo, strict=True):
+            data = _set(data, p.name, v)
+        shown = ", ".join(f"{p.name} = {v!r}" for p, v in zip(params, combo, strict=True))
+        try:
+            points.append(parse_config(data, f"(sweep point {shown})"))
+        except ConfigError as exc:
+            raise SweepError(f"sweep point {shown} is refused: {exc}") from None
+    return SweepPlan(base_cfg, mode, tuple(params), tuple(points))
+
+
+def _base_data(base) -> tuple[dict, Mapping | None]:
+    """(config dict without [sweep], the [sweep] table or None)."""
+    if isinstance(base, Config):
+        return base.to_toml_dict(), None
+    if isinstance(base, str | Path):
+        p = Path(base)
+        try:
+            text = p.read_text()
+        except OSError as exc:
+            raise SweepError(f"cannot read config {p}: {exc.strerror}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SweepError(f"invalid TOML in {p}: {exc}") from None
+    elif isinstance(base, Mapping):
+        data = copy.deepcopy(dict(base))
+    else:
+        raise SweepError(f"sweep: base config must be a Config, dict or path, got {base!r}")
+    spec = data.pop("sweep", None)
+    return data, spec
+
+
+def load_sweep_config(path: str | Path) -> SweepPlan:
+    """Read a TOML config with a ``[sweep]`` table and validate the whole sweep."""
+    return plan_sweep(Path(path))
+
+
+# ---------------------------------------------------------------------------------------------
+# Work: one chunk of one point (runs on a Dask worker)
+# ---------------------------------------------------------------------------------------------
+
+_KERNEL_LOCK = threading.Lock()
+
+
+def _chunk_task(resolved: dict, start: int, stop: int, version: str) -> dict[str, np.ndarray]:
+    """Observables of trajectories start..stop of the point config ``resolved`` (pure)."""
+    if version != __version__:
+        raise RuntimeError(
+            f"nanorotor version mismatch: the client runs {version}, this worker "
+            f"{__version__}; install the same version everywhere"
+        )
+    import numba
+
+    from .ensemble import chunk_result
+
+    cfg = parse_config(resolved, "(sweep chunk)")
+    idx = np.arange(start, stop)
+    try:
+        layer = numba.threading_layer()
+    except ValueError:  # no parallel kernel has run yet in this process
+        layer = None
+    if layer in (None, "workqueue"):  # workqueue is not thread-safe: one kernel at a time
+        with _KERNEL_LOCK:
+            return chunk_result(cfg, idx, workers=1)
+    return chunk_result(cfg, idx, workers=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Assembly: chunk files -> one results file, in a fixed order
+# ---------------------------------------------------------------------------------------------
+
+
+def _coordinate_data(values: tuple) -> np.ndarray:
+    if all(isinstance(v, str) for v in values):
+        return np.array(values, dtype=object)
+    if all(isinstance(v, int) for v in values):
+        return np.array(values, dtype=np.int64)
+    return np.array(values, dtype=np.float64)
+
+
+def _sem(x: np.ndarray) -> float:
+    return float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan
+
+
+def _assemble(
+    plan: SweepPlan, store: ChunkStore, bounds: list[tuple[int, int]], output: Path, attrs: dict
+) -> None:
+    import h5netcdf
+    import h5py
+
+    base = plan.base
+    variables = base.output.variables
+    N = base.run.trajectories
+    times = base.sample_times()
+    S = len(times)
+    dims, shape = plan.dims, plan.shape
+    names = [v for v in TIME_VARS if v in variables] + list(TRAJ_VARS)
+    has_energy = "energy" in variables
+    tmp = output.with_name(output.name + ".partial")
+    with h5netcdf.File(tmp, "w") as f:
+        for key, val in attrs.items():
+            f.attrs[key] = val
+        f.dimensions = {**dict(zip(dims, shape, strict=True)), "trajectory": N, "time": S}
+        coords = []
+        if plan.mode == "grid":
+            for p in plan.parameters:
+                data = _coordinate_data(p.values)
+                kw = {"dtype": h5py.string_dtype()} if data.dtype == object else {}
+                v = f.create_variable(p.name, (p.name,), data=data, **kw)
+                _param_attrs(v, p)
+        else:
+            f.create_variable("point", ("point",), data=np.arange(shape[0], dtype=np.int64))
+            f.variables["point"].attrs["long_name"] = "sweep point (zip mode)"
+            for p in plan.parameters:
+                data = _coordinate_data(p.values)
+                kw = {"dtype": h5py.string_dtype()} if data.dtype == object else {}
+                v = f.create_variable(p.name, ("point",), data=data, **kw)
+                _param_attrs(v, p)
+                coords.append(p.name)
+        t = f.create_variable("time", ("time",), data=np.asarray(times, dtype=float))
+        t.attrs["units"] = "s"
+        t.attrs["long_name"] = "time since the start of the run"
+        tr = f.create_variable("trajectory", ("trajectory",), data=np.arange(N, dtype=np.int64))
+        tr.attrs["long_name"] = "trajectory index k; its initial state depends only on (seed, k)"
+        lead = (1,) * len(dims)
+        out = {}
+        for name in names:
+            tdims = ("trajectory", "time") if name in TIME_VARS else ("trajectory",)
+            dtype = np.int64 if name == "clip_count" else np.float64
+            chunks = lead + ((min(64, N), min(S, 4096)) if len(tdims) == 2 else (N,))
+            v = f.create_variable(name, dims + tdims, dtype=dtype, chunks=chunks)
+            for key, val in VARIABLE_ATTRS[name].items():
+                v.attrs[key] = val
+            out[name] = v
+        summary = {}
+        summary_names = (
+            ["final_energy_mean", "final_energy_sem", "initial_energy_mean", "initial_energy_sem"]
+            if has_energy
+            else []
+        ) + ["clip_count_total", "clipped_trajectories"]
+        for name in summary_names:
+            dtype = np.int64 if name.startswith("clip") else np.float64
+            summary[name] = np.zeros(shape, dtype=dtype)
+        energy_mean = np.zeros((*shape, S)) if has_energy else None
+        n_chunks = len(bounds)
+        for i in range(len(plan.points)):
+            idx = plan.index(i)
+            first = np.empty(N)
+            last = np.empty(N)
+            acc = np.zeros(S)
+            clips = np.empty(N, dtype=np.int64)
+            for c in range(n_chunks):
+                start, arrays = store.read(i * n_chunks + c)
+                stop = start + arrays["clip_count"].shape[0]
+                if (start, stop) != bounds[c]:
+                    raise RuntimeError(
+                        f"checkpoint chunk {i * n_chunks + c} holds trajectories "
+                        f"{start}..{stop}, expected {bounds[c]}"
+                    )
+                for name in names:
+                    out[name][(*idx, slice(start, stop))] = arrays[name]
+                clips[start:stop] = arrays["clip_count"]
+                if has_energy:
+                    e = arrays["energy"]
+                    first[start:stop] = e[:, 0]
+                    last[start:stop] = e[:, -1]
+                    for row in e:  # trajectory order: the sum does not depend on chunking
+                        acc += row
+            if has_energy:
+                summary["final_energy_mean"][idx] = last.mean()
+                summary["final_energy_sem"][idx] = _sem(last)
+                summary["initial_energy_mean"][idx] = first.mean()
+                summary["initial_energy_sem"][idx] = _sem(first)
+                energy_mean[idx] = acc / N
+            summary["clip_count_total"][idx] = clips.sum()
+            summary["clipped_trajectories"][idx] = np.count_nonzero(clips)
+        for name, data in summary.items():
+            v = f.create_variable(name, dims, data=data)
+            for key, val in SUMMARY_ATTRS[name].items():
+                v.attrs[key] = val
+        if has_energy:
+            v = f.create_variable("energy_mean", dims + ("time",), data=energy_mean)
+            for key, val in SUMMARY_ATTRS["energy_mean"].items():
+                v.attrs[key] = val
+        if coords:
+            for v in f.variables.values():
+                if (
+                    v.dimensions
+                    and v.dimensions[0] == "point"
+                    and v.name not in coords
+                    and v.name != "point"
+                ):
+                    v.attrs["coordinates"] = " ".join(coords)
+    os.replace(tmp, output)
+
+
+def _param_attrs(v, p: SweepParameter) -> None:
+    if p.units is not None:
+        v.attrs["units"] = p.units
+    v.attrs["long_name"] = f"swept config key {p.name}"
+    v.attrs["config_key"] = p.name
+
+
+# ---------------------------------------------------------------------------------------------
+# Run
+# ---------------------------------------------------------------------------------------------
+
+
+def _file_attrs(plan: SweepPlan) -> dict:
+    from .ensemble import file_attrs
+
+    attrs = file_attrs(plan.base)
+    attrs["title"] = "nanorotor sweep"
+    attrs["sweep_mode"] = plan.mode
+    attrs["sweep"] = json.dumps(plan.description(), sort_keys=True)
+    return attrs
+
+
+def _check_versions(client) -> None:
+    """Refuse a cluster whose workers run another nanorotor (or none)."""
+    import importlib.metadata
+
+    try:
+        found = client.run(importlib.metadata.version, "nanorotor")
+    except Exception as exc:  # PackageNotFoundError, or a worker that cannot run it
+        raise SweepError(
+            f"a Dask worker has no nanorotor installed ({exc!r}); install nanorotor "
+            f"{__version__} in every worker's environment"
+        ) from None
+    bad = {w: v for w, v in found.items() if v != __version__}
+    if bad:
+        w, v = next(iter(bad.items()))
+        raise SweepError(
+            f"Dask worker {w} runs nanorotor {v}, this client {__version__}; "
+            "install the same version everywhere"
+        )
+
+
+def run_sweep(
+    base: Config | Mapping | str | Path,
+    sweep_spec: Mapping | None,
+    output: str | Path,
+    *,
+    client=None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    progress: ProgressFn | None = None,
+    chunk_size: int | None = None,
+    retries: int = 2,
+) -> Path:
+    """Run a sweep and write ``output`` (netCDF); return its path.
+
+    ``base``: a :class:`Config`, a TOML-like dict or a TOML path (its ``[sweep]`` table is used
+    when ``sweep_spec`` is None). Work goes to ``client`` (a ``distributed.Client``, left open),
+    or to the scheduler at ``scheduler`` ("tcp://host:8786"), or else to a local cluster of
+    ``workers`` processes (default: all cores). Every finished chunk is checkpointed in
+    ``<output>.chunks/``; ``resume`` reuses the chunks of an interrupted identical sweep.
+    ``progress(done, total)`` is called with trajectories (over all points) done. The file does
+    not depend on the scheduler, the workers, ``chunk_size`` or completion order.
+    Raises :class:`SweepError` (before any work is submitted) for a malformed sweep. The local
+    cluster starts worker processes by spawning: call this under ``if __name__ == "__main__":``
+    in a script.
+    """
+    plan = plan_sweep(base, sweep_spec)
+    output = Path(output)
+    if output.suffix != ".nc":
+        raise SweepError(f"output must end in .nc, got {output}")
+    if client is not None and scheduler is not None:
+        raise SweepError("give either client or scheduler, not both")
+    if workers is not None:
+        if client is not None or scheduler is not None:
+            raise SweepError(
+                "workers sizes the local cluster only; size a remote cluster with "
+                "`dask worker --nworkers N --nthreads 1`"
+            )
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise SweepError(f"workers must be an integer >= 1, got {workers!r}")
+    if retries < 0:
+        raise SweepError(f"retries must be >= 0, got {retries}")
+    size = chunk_size or plan.base.run.chunk_size
+    if size < 1:
+        raise SweepError(f"chunk_size must be >= 1, got {size}")
+    N = plan.base.run.trajectories
+    bounds = [(s, min(N, s + size)) for s in range(0, N, size)]
+    resolved = [p.to_toml_dict() for p in plan.points]
+    fingerprint = config_fingerprint(
+        {"sweep": plan.description(), "points": resolved, "_chunk": size, "_version": __version__}
+    )
+    output.parent.mkdir(parents=True, exist_ok=True)
+    store = ChunkStore(output, fingerprint, resume)
+    tasks = [
+        (i * len(bounds) + c, i, b) for i in range(len(plan.points)) for c, b in enumerate(bounds)
+    ]
+    pending = [t for t in tasks if not store.done(t[0])]
+    total = len(plan.points) * N
+    done = total - sum(b[1] - b[0] for _, _, b in pending)
+    if progress:
+        progress(done, total)
+    if pending:
+        try:
+            with _connect(client, scheduler, workers) as cl:
+                _check_versions(cl)
+                _execute(
+                    cl, plan, resolved, pending, store, fingerprint, retries, done, total, progress
+                )
+        except BaseException:
+            if not any(store.done(k) for k, _, _ in tasks):
+                store.remove()  # nothing to resume from: leave no empty checkpoint dir
+            raise
+    _assemble(plan, store, bounds, output, _file_attrs(plan))
+    store.remove()
+    return output
+
+
+class _connect:
+    """The client to submit to: the given one (left open), a remote one, or a local cluster."""
+
+    def __init__(self, client, scheduler, workers) -> None:
+        self.client, self.scheduler, self.workers = client, scheduler, workers
+        self.owned: list = []
+
+    def __enter__(self):
+        if self.client is not None:
+            return self.client
+        from distributed import Client, LocalCluster
+
+        if self.scheduler is not None:
+            try:
+                c = Client(self.scheduler, timeout="20s")
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise SweepError(
+                    f"cannot connect to the Dask scheduler {self.scheduler!r}: {exc}"
+                ) from None
+            self.owned.append(c)
+            return c
+        from .ensemble import default_workers
+
+        with warnings.catch_warnings():  # the HTTP server moves off a taken port 8787: fine
+            warnings.filterwarnings("ignore", message="Port 8787 is already in use")
+            cluster = LocalCluster(
+                n_workers=self.workers or default_workers(),
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+            )
+        self.owned.append(cluster)
+        c = Client(cluster)
+        self.owned.append(c)
+        return c
+
+    def __exit__(self, *exc) -> None:
+        for obj in reversed(self.owned):
+            try:
+                obj.close()
+            except Exception:  # noqa: BLE001 - closing must not hide the real error
+                pass
+
+
+def _execute(
+    client, plan, resolved, pending, store, fingerprint, retries, done, total, progress
+) -> None:
+    from distributed import as_completed
+
+    token = uuid.uuid4().hex[:8]
+    meta = {}
+    futures = []
+    for k, i, (start, stop) in pending:
+        fut = client.submit(
+            _chunk_task,
+            resolved[i],
+            start,
+            stop,
+            __version__,
+            key=f"nanorotor-sweep-{fingerprint}-{token}-{k:06d}",
+            retries=retries,
+        )
+        meta[fut.key] = (k, i, start, stop)
+        futures.append(fut)
+    try:
+        for fut in as_completed(futures):
+            k, i, start, stop = meta[fut.key]
+            try:
+                arrays = fut.result()
+            except Exception as exc:
+                shown = ", ".join(f"{n} = {v!r}" for n, v in plan.point_values(i).items())
+                raise RuntimeError(
+                    f"sweep point {shown}, trajectories {start}..{stop - 1} failed: {exc!r}"
+                ) from exc
+            store.write(k, start, arrays)
+            fut.release()
+            done += stop - start
+            if progress:
+                progress(done, total)
+    finally:
+        client.cancel([f for f in futures if not f.done()])
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line: `nanorotor sweep` (registered in cli.py)
+# ---------------------------------------------------------------------------------------------
+
+
+class _SweepProgress:
+    """A rich progress bar over the whole sweep (stderr; off when quiet or not a terminal)."""
+
+    def __init__(self, console, total: int, n_points: int, quiet: bool) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.enabled = not quiet and console.is_terminal
+        self.bar = Progress(
+            TextColumn(f"[bold]sweep ({n_points} points) trajectories"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=console,
+            disable=not self.enabled,
+        )
+        self.task = self.bar.add_task("sweep", total=total)
+
+    def __enter__(self):
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self.bar.__exit__(*exc)
+
+    def __call__(self, done: int, total: int) -> None:
+        self.bar.update(self.task, completed=done, total=total)
+
+
+def sweep_command(
+    config_path: Annotated[
+        Path,
+        typer.Argument(
+            metavar="CONFIG",
+            help="TOML config whose sweep table lists the swept parameters",
+            show_default=False,
+        ),
+    ],
+    output: Annotated[Path, typer.Option("--output", "-o", help="results file (.nc)")] = Path(
+        "nanorotor-results/sweep.nc"
+    ),
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="Dask scheduler address, e.g. tcp://host:8786; default: a local cluster on all "
+            "cores"
+        ),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option(help="reuse finished chunks of an interrupted sweep")
+    ] = False,
+    workers: Annotated[
+        int | None,
+        typer.Option(help="local worker processes (without --scheduler); default all cores"),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+) -> None:
+    """Run a parameter sweep (on a local or remote Dask cluster) into one netCDF file."""
+    import time
+
+    from rich.console import Console
+
+    err = Console(stderr=True)
+
+    def bad(message: str, code: int = 2):
+        err.print(f"[bold red]error:[/] {message}", highlight=False)
+        raise typer.Exit(code=code)
+
+    if workers is not None and workers < 1:
+        bad(f"--workers must be >= 1, got {workers}")
+    if workers is not None and scheduler is not None:
+        bad(
+            "--workers sizes the local cluster; with --scheduler size the cluster with "
+            "`dask worker --nworkers N --nthreads 1`"
+        )
+    if output.suffix != ".nc":
+        bad(f"--output must end in .nc, got {output}")
+    try:
+        plan = plan_sweep(config_path)
+    except ConfigError as exc:
+        bad(str(exc))
+    t0 = time.perf_counter()
+    total = len(plan.points) * plan.base.run.trajectories
+    try:
+        with _SweepProgress(err, total, len(plan.points), quiet) as prog:
+            run_sweep(
+                config_path,
+                None,
+                output,
+                scheduler=scheduler,
+                workers=workers,
+                resume=resume,
+                progress=prog,
+            )
+    except ConfigError as exc:
+        bad(str(exc))
+    except KeyboardInterrupt:
+        err.print(f"interrupted: finished chunks are kept in {output}.chunks; rerun with --resume")
+        raise typer.Exit(code=130) from None
+    except Exception as exc:  # a chunk failed on a worker, a lost cluster, ...
+        bad(f"{exc}\nfinished chunks are kept in {output}.chunks; rerun with --resume", code=1)
+    if not quiet:
+        shape = " x ".join(f"{n} {d}" for d, n in zip(plan.dims, plan.shape, strict=True))
+        err.print(
+            f"wrote {output} ({shape} points x {plan.base.run.trajectories} trajectories, "
+            f"{time.perf_counter() - t0:.1f} s)",
+            highlight=False,
+        )
