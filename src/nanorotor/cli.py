@@ -173,6 +173,22 @@ def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:
         "chi R^2": (s.feedback.strength * s.feedback_length**2, "s"),
         "mean thermal energy 2 k_B T / k_B": (2 * s.temperature, "K"),
     }
+    env = s.environment
+    if env.pressure > 0:
+        from .noise import knudsen_number
+
+        g_perp, g_par = s.gas_damping
+        q["pressure"] = (env.pressure, "Pa")
+        q["gas temperature"] = (s.gas_temperature, "K")
+        q["Knudsen number (mean free path / R)"] = (
+            float(knudsen_number(p, env.pressure, s.gas_temperature, env.gas)),
+            "1",
+        )
+        q["gas damping Gamma_perp (tumbling)"] = (g_perp, "1/s")
+        q["gas damping Gamma_par (spin)"] = (g_par, "1/s")
+        q["gas heating of eps, 2 Gamma_perp T_gas"] = (2 * g_perp * s.gas_temperature, "K/s")
+    if env.shot_noise:
+        q["shot-noise heating of eps at equilibrium"] = (s.shot_noise_heating_rate, "K/s")
     if cfg.trap.angular_frequency is not None:
         from .trap import libration_frequency, potential_depth
 

@@ -12,11 +12,19 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StrictBool,
+    ValidationError,
+    model_validator,
+)
 
 from .feedback import SIGNALS, Feedback
 from .particle import Dumbbell, Spheroid
-from .system import System
+from .system import Environment, System
 from .trap import Trap
 from .units import to_si
 
@@ -42,6 +50,8 @@ Strength = Annotated[float, _quantity("s/m^2")]
 AngularFrequency = Annotated[float, _quantity("rad/s")]
 Temperature = Annotated[float, _quantity("K")]
 Angle = Annotated[float, _quantity("rad")]
+Pressure = Annotated[float, _quantity("Pa")]
+NoisePSD = Annotated[float, _quantity("1/s^2/Hz")]
 
 
 class _Section(BaseModel):
@@ -108,6 +118,9 @@ class FeedbackConfig(_Section):
     signal: Literal[SIGNALS] = "none"  # type: ignore[valid-type]
     strength: Strength = Field(default=0.0, ge=0)
     schedule: list[ScheduleEntry] = Field(default_factory=list)
+    detection_noise: NoisePSD = Field(default=0.0, ge=0)
+    delay: Time = Field(default=0.0, ge=0)
+    max_modulation: float | None = Field(default=None, ge=0)
 
     @model_validator(mode="after")
     def _increasing(self) -> FeedbackConfig:
@@ -118,12 +131,38 @@ class FeedbackConfig(_Section):
 
     def build(self) -> Feedback:
         return Feedback(
-            self.signal, self.strength, tuple((e.time, e.strength) for e in self.schedule)
+            self.signal,
+            self.strength,
+            tuple((e.time, e.strength) for e in self.schedule),
+            self.detection_noise,
+            self.delay,
+            self.max_modulation,
         )
+
+
+def _gas(v: Any) -> str | float:
+    from .noise import resolve_gas
+
+    if isinstance(v, str) and not v.strip():
+        raise ValueError("gas must be a name or a molecular mass")
+    if isinstance(v, str) and any(ch.isdigit() for ch in v):
+        v = to_si(v, "kg") if not v.strip().lower().endswith(("u", "amu", "da")) else v
+    try:
+        resolve_gas(v)
+    except ValueError as exc:
+        raise ValueError(str(exc)) from None
+    return v
 
 
 class EnvironmentConfig(_Section):
     temperature: Temperature = Field(default=300.0, gt=0)
+    pressure: Pressure = Field(default=0.0, ge=0)
+    gas_temperature: Temperature | None = Field(default=None, gt=0)
+    gas: Annotated[str | float, BeforeValidator(_gas)] = "N2"
+
+
+class NoiseConfig(_Section):
+    shot_noise: StrictBool = False
 
 
 class InitialConfig(_Section):
@@ -164,6 +203,7 @@ class Config(_Section):
     trap: TrapConfig = Field(default_factory=TrapConfig)
     feedback: FeedbackConfig = Field(default_factory=FeedbackConfig)
     environment: EnvironmentConfig = Field(default_factory=EnvironmentConfig)
+    noise: NoiseConfig = Field(default_factory=NoiseConfig)
     initial: InitialConfig | None = None
     run: RunConfig = Field(default_factory=RunConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
@@ -186,11 +226,13 @@ class Config(_Section):
     # --- derived -------------------------------------------------------------------------
     def system(self) -> System:
         """The physical system this config describes."""
+        env = self.environment
         return System(
             self.particle.build(),
             self.trap.build(),
             self.feedback.build(),
-            self.environment.temperature,
+            env.temperature,
+            Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise),
         )
 
     @property

@@ -11,7 +11,38 @@ from .feedback import Feedback
 from .particle import Dumbbell, Particle
 from .trap import Trap, eta_frequency, libration_frequency, potential_minimum, xi_frequency
 
-__all__ = ["System"]
+__all__ = ["System", "Environment"]
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Gas and laser noise. ``pressure`` in Pa (0: no gas), temperatures in K.
+
+    ``gas_temperature`` None means the system's temperature; ``gas`` is a name known to
+    :mod:`nanorotor.noise` ("N2", "air", "He") or a molecular mass in kg.
+    """
+
+    pressure: float = 0.0
+    gas_temperature: float | None = None
+    gas: str | float = "N2"
+    shot_noise: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.pressure) and self.pressure >= 0):
+            raise ValueError(f"pressure must be >= 0 Pa, got {self.pressure!r}")
+        if self.gas_temperature is not None and not (
+            math.isfinite(self.gas_temperature) and self.gas_temperature > 0
+        ):
+            raise ValueError(f"gas_temperature must be > 0 K, got {self.gas_temperature!r}")
+        if self.pressure > 0:
+            from .noise import resolve_gas
+
+            resolve_gas(self.gas)  # raises naming the allowed gases
+
+    @property
+    def active(self) -> bool:
+        """Whether any stochastic force acts."""
+        return self.pressure > 0 or self.shot_noise
 
 
 @dataclass(frozen=True)
@@ -22,6 +53,7 @@ class System:
     trap: Trap = field(default_factory=lambda: Trap(angular_frequency=2.19e6))
     feedback: Feedback = field(default_factory=Feedback)
     temperature: float = 300.0
+    environment: Environment = field(default_factory=Environment)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.temperature) and self.temperature > 0):
@@ -91,6 +123,34 @@ class System:
     def omega_c(self, omega3: float) -> float:
         """omega_c = (I_z/I_x) omega3 (rad/s), the pseudo-cyclotron frequency of Eq. (7)."""
         return self.inertia_axial / self.inertia_perp * omega3
+
+    # --- noise ------------------------------------------------------------------------------
+    @property
+    def gas_temperature(self) -> float:
+        """Temperature of the gas (K); defaults to the system's temperature."""
+        t = self.environment.gas_temperature
+        return self.temperature if t is None else t
+
+    @property
+    def gas_damping(self) -> tuple[float, float]:
+        """(Gamma_perp, Gamma_par) (1/s): dL/dt = -Gamma I omega (docs/noise.md); 0 without gas."""
+        if self.environment.pressure <= 0:
+            return 0.0, 0.0
+        from .noise import gas_damping_rates
+
+        g = gas_damping_rates(
+            self.particle, self.environment.pressure, self.gas_temperature, self.environment.gas
+        )
+        return float(g[0]), float(g[1])
+
+    @property
+    def shot_noise_heating_rate(self) -> float:
+        """d<eps>/dt (K/s) from photon recoil at the equilibrium orientation (0 when off)."""
+        if not self.environment.shot_noise:
+            return 0.0
+        from .noise import shot_noise_heating_rate
+
+        return float(shot_noise_heating_rate(self.particle, self.trap))
 
     def replace(self, **changes) -> System:
         """A copy with some fields replaced."""
