@@ -138,7 +138,7 @@ DEFAULT_METHOD = "kl8"
 
 #: Default steps per libration period 2 pi / omega for the default method (kl8). At 300 K this
 #: keeps the per-trajectory energy error below ~1e-7 relative (docs/integrator.md).
-default_steps_per_period: int = 10
+default_steps_per_period: int = 16
 
 
 def method_coefficients(method: str) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,57 @@
+"""Speed and long-run drift of the default splitting kernel.
+
+    python benchmarks/bench_kernel.py [N_speed] [N_drift]
+
+1. Drift claim: N_drift (default 1000) thermal trajectories x 80 ms, no feedback, theta = 4pi/32:
+   relative change of the ensemble-mean energy between the first and the last 1 ms (< 1e-6).
+2. Speed: the Fig. 3(d) workload (theta = 4pi/32, xi+eta, chi = 1e7, samples every 10 us, 80 ms)
+   for N_speed trajectories (default 12000; the target is <= 60 s on 2 cores). Prints trajectory-
+   periods per second, excluding numba compile time (a tiny warm-up run compiles first).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(__file__))
+from accuracy_vs_steps import OMEGA, energy, run, thermal_states  # noqa: E402
+
+from nanorotor.integrators.splitting import DEFAULT_METHOD, default_steps_per_period  # noqa: E402
+
+
+def main():
+    n_speed = int(sys.argv[1]) if len(sys.argv) > 1 else 12000
+    n_drift = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
+    theta, t_end, sample = 4 * math.pi / 32, 80e-3, 1e-5
+    spp = default_steps_per_period
+    print(f"method {DEFAULT_METHOD}, {spp} steps/period, {os.cpu_count()} CPUs", flush=True)
+    n0, L0 = thermal_states(8, theta=theta, seed=0)
+    run(DEFAULT_METHOD, spp, n0, L0, theta, 6, 1e7, 1e-4, sample)  # compile / load cache
+    if n_drift > 0:
+        n0, L0 = thermal_states(n_drift, theta=theta, seed=1)
+        t1 = time.perf_counter()
+        ns, Ls = run(DEFAULT_METHOD, spp, n0, L0, theta, 0, 0.0, t_end, 1e-4)
+        el = time.perf_counter() - t1
+        E = energy(ns, Ls, theta).mean(axis=0)
+        drift = (E[-10:].mean() - E[:10].mean()) / E[:10].mean()
+        print(f"drift: N={n_drift} x 80 ms, no feedback: mean-energy change {drift:.2e} "
+              f"(target |.| < 1e-6) [{el:.1f} s]", flush=True)
+    if n_speed > 0:
+        n0, L0 = thermal_states(n_speed, theta=theta, seed=2)
+        t1 = time.perf_counter()
+        ns, Ls = run(DEFAULT_METHOD, spp, n0, L0, theta, 6, 1e7, t_end, sample)
+        el = time.perf_counter() - t1
+        periods = n_speed * t_end * OMEGA / (2 * math.pi)
+        print(f"speed: N={n_speed} x 80 ms, xi+eta chi=1e7: {el:.1f} s wall, "
+              f"{periods / el:.3g} trajectory-periods/s ({el / periods * 1e9:.0f} ns each); "
+              f"12000 x 80 ms would take {12000 * t_end * OMEGA / (2 * math.pi) / (periods / el):.0f} s"
+              f"; final mean eps {energy(ns[:, -1], Ls[:, -1], theta).mean():.2f} K", flush=True)
+
+
+if __name__ == "__main__":
+    main()

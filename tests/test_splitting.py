@@ -1,0 +1,199 @@
+"""Acceptance tests of the splitting kernel against a tight scipy DOP853 solve (second route)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import constants as sc
+from scipy.integrate import solve_ivp
+
+from nanorotor.integrators.splitting import (
+    choose_step,
+    default_steps_per_period,
+    integrate_ensemble,
+)
+from nanorotor.state import energy_vector
+
+IX, IZ, OMEGA, R = 1.041e-31, 2.974e-32, 2.19e6, 85e-9
+A = 0.5 * IX * OMEGA**2
+TH_ELL = 4 * math.pi / 32
+
+
+def thermal_states(N, T=300.0, theta=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    kT = sc.k * T
+    c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
+    out = []
+    while len(out) < N:
+        v = rng.normal(size=(4 * N + 16, 3))
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        w = A * ((c2 - s2) * v[:, 1] ** 2 + c2 * v[:, 2] ** 2)
+        out.extend(v[rng.random(len(v)) < np.exp(-w / kT)])
+    n = np.array(out[:N])
+    a = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+    e1 = np.cross(n, a)
+    e1 /= np.linalg.norm(e1, axis=1)[:, None]
+    e2 = np.cross(n, e1)
+    w1, w2 = rng.normal(size=(2, N)) * math.sqrt(kT / IX)
+    w3 = rng.normal(size=N) * math.sqrt(kT / IZ)
+    L = IX * np.cross(n, w1[:, None] * e1 + w2[:, None] * e2) + IZ * w3[:, None] * n
+    return n, L
+
+
+def reference(n0, L0, t_eval, theta, codes, chis):
+    """DOP853, rtol 1e-12, dimensionless (tau = omega t, l = L/(I_x omega)), K trajectories."""
+    c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
+    K = n0.shape[0]
+    codes = np.asarray(codes)
+    fbw = np.asarray(chis, dtype=float) * R**2 * OMEGA
+    py, pz = np.isin(codes, (1, 3)), np.isin(codes, (2, 3))
+    xi, eta = np.isin(codes, (4, 6)), np.isin(codes, (5, 6))
+
+    def rhs(t, y):
+        nx, ny, nz, lx, ly, lz = y.reshape(K, 6).T
+        dx, dy, dz = ly * nz - lz * ny, lz * nx - lx * nz, lx * ny - ly * nx
+        qq = (py * nx * ny * (dx * ny + nx * dy) + pz * nx * nz * (dx * nz + nx * dz)
+              + xi * ny * dy + eta * nz * dz)
+        m = np.maximum(0.0, 1.0 + fbw * qq)
+        fx, fy = c2 * nx, s2 * ny
+        return np.stack([dx, dy, dz, -nz * fy * m, nz * fx * m, (nx * fy - ny * fx) * m], 1).ravel()
+
+    y0 = np.concatenate([n0, L0 / (IX * OMEGA)], axis=1).ravel()
+    tau = np.asarray(t_eval) * OMEGA
+    sol = solve_ivp(rhs, (0, tau[-1]), y0, method="DOP853", rtol=1e-12, atol=1e-15, t_eval=tau)
+    y = sol.y.reshape(K, 6, -1).transpose(0, 2, 1)
+    return y[:, :, :3], y[:, :, 3:] * IX * OMEGA
+
+
+def run(n0, L0, theta, code, chi, t_end, sample, spp=default_steps_per_period, **kw):
+    dt, sps = choose_step(OMEGA, sample, spp)
+    kw.setdefault("chi_times", np.array([0.0]))
+    kw.setdefault("chi_values", np.array([chi]))
+    return integrate_ensemble(
+        n0, L0, inertia_perp=IX, inertia_axial=IZ, depth=A, ellipticity=theta,
+        feedback_length=R, signal_code=code, dt=dt, steps_per_sample=sps,
+        n_samples=int(round(t_end / sample)) + 1, **kw,
+    )
+
+
+def eps(n, L, theta):
+    return energy_vector(n, L, IX, A, theta)
+
+
+def test_choose_step():
+    dt, sps = choose_step(OMEGA, 1e-5, 12)
+    assert sps * dt == pytest.approx(1e-5, rel=1e-15)
+    assert dt <= 2 * math.pi / OMEGA / 12
+    assert choose_step(OMEGA, 1e-9, 12) == (1e-9, 1)
+
+
+def test_invariants_and_sample0():
+    n0, L0 = thermal_states(20, seed=5)
+    ns, Ls = run(n0, L0, TH_ELL, 6, 1e9, 1e-3, 1e-4)
+    assert ns.shape == (20, 11, 3)
+    np.testing.assert_array_equal(ns[:, 0], n0)
+    np.testing.assert_array_equal(Ls[:, 0], L0)
+    np.testing.assert_allclose(np.linalg.norm(ns, axis=2), 1.0, atol=1e-14)
+    ln = np.sum(ns * Ls, axis=2)
+    np.testing.assert_allclose(ln, np.broadcast_to(ln[:, :1], ln.shape), rtol=0, atol=1e-10 * np.abs(Ls).max())
+
+
+@pytest.mark.parametrize("method,order", [("strang", 2), ("bm4", 4), ("kl6", 6), ("kl8", 8)])
+def test_convergence_order(method, order):
+    n0, L0 = thermal_states(1, theta=TH_ELL, seed=2)
+    t = np.array([0.0, 1e-4])
+    rn, rL = reference(n0, L0, t, TH_ELL, [6], [1e9])
+    errs = []
+    for spp in (16, 32):
+        ns, Ls = run(n0, L0, TH_ELL, 6, 1e9, 1e-4, 1e-4, spp=spp, method=method)
+        errs.append(np.max(np.abs(ns[0, -1] - rn[0, -1])))
+    observed = math.log2(errs[0] / errs[1])
+    assert observed > order - 0.7, (errs, observed)
+
+
+def test_energy_drift_no_feedback():
+    """Ensemble-mean energy drift < 1e-6 relative (first vs last 1 ms). Short version: 96
+    trajectories x 20 ms; benchmarks/bench_kernel.py checks 1000 x 80 ms."""
+    n0, L0 = thermal_states(96, theta=TH_ELL, seed=7)
+    ns, Ls = run(n0, L0, TH_ELL, 0, 0.0, 20e-3, 1e-5)
+    E = eps(ns, Ls, TH_ELL).mean(axis=0)
+    k = 100
+    drift = (E[-k:].mean() - E[:k].mean()) / E[:k].mean()
+    assert abs(drift) < 1e-6, drift
+
+
+# py under elliptical polarisation at chi=1e9 is unstable (energies grow without bound within
+# ~0.3 ms in both solvers), so it is not a meaningful accuracy case; see docs/integrator.md.
+CASES = [
+    (0.0, 1, 1e7), (0.0, 1, 1e9), (0.0, 6, 1e7), (0.0, 6, 1e9),
+    (TH_ELL, 1, 1e7), (TH_ELL, 6, 1e7), (TH_ELL, 6, 1e9),
+]
+
+
+@pytest.fixture(scope="module")
+def reference_runs():
+    t = np.arange(0, 201) * 1e-5
+    out = {}
+    for theta in (0.0, TH_ELL):
+        cs = [c for c in CASES if c[0] == theta]
+        n0, L0 = thermal_states(len(cs), theta=theta, seed=21)
+        rn, rL = reference(n0, L0, t, theta, [c[1] for c in cs], [c[2] for c in cs])
+        for i, c in enumerate(cs):
+            out[c] = (n0[i:i + 1], L0[i:i + 1], eps(rn[i], rL[i], theta))
+    return out
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: f"th{c[0]:.3f}-sig{c[1]}-chi{c[2]:.0e}")
+def test_energy_matches_scipy_with_feedback(case, reference_runs):
+    theta, code, chi = case
+    n0, L0, eref = reference_runs[case]
+    ns, Ls = run(n0, L0, theta, code, chi, 2e-3, 1e-5)
+    e = eps(ns[0], Ls[0], theta)
+    assert abs(e[-1] / eref[-1] - 1) < 1e-6, (e[-1], eref[-1])
+    assert np.max(np.abs(e / eref - 1)) < 1e-6
+
+
+def test_step_halving_cooling():
+    """Mean final energy of a cooling workload changes < 0.1 % when the step is halved."""
+    n0, L0 = thermal_states(48, theta=TH_ELL, seed=9)
+    finals = []
+    for spp in (default_steps_per_period, 2 * default_steps_per_period):
+        ns, Ls = run(n0, L0, TH_ELL, 6, 1e9, 2e-3, 1e-4, spp=spp)
+        finals.append(eps(ns[:, -1], Ls[:, -1], TH_ELL).mean())
+    assert finals[1] < 0.1 * eps(n0, L0, TH_ELL).mean()  # it does cool
+    assert abs(finals[0] / finals[1] - 1) < 1e-3, finals
+
+
+def test_resume_with_t0_and_schedule():
+    """Two chunks continued with t0 equal one run, including a chi breakpoint on the grid."""
+    n0, L0 = thermal_states(10, theta=TH_ELL, seed=3)
+    kw = dict(chi_times=np.array([0.0, 0.5e-3]), chi_values=np.array([1e7, 1e9]))
+    ns, Ls = run(n0, L0, TH_ELL, 6, None, 1e-3, 1e-4, **kw)
+    a_n, a_L = run(n0, L0, TH_ELL, 6, None, 0.4e-3, 1e-4, **kw)
+    b_n, b_L = run(a_n[:, -1], a_L[:, -1], TH_ELL, 6, None, 0.6e-3, 1e-4, t0=0.4e-3, **kw)
+    np.testing.assert_allclose(b_n[:, -1], ns[:, -1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b_L[:, -1], Ls[:, -1], rtol=1e-10, atol=1e-12 * np.abs(L0).max())
+    # the schedule matters: chi=1e7 throughout gives a different (hotter) end state
+    c_n, c_L = run(n0, L0, TH_ELL, 6, 1e7, 1e-3, 1e-4)
+    assert eps(c_n[:, -1], c_L[:, -1], TH_ELL).mean() > eps(ns[:, -1], Ls[:, -1], TH_ELL).mean()
+
+
+def test_clipped_feedback_matches_scipy():
+    """chi so large that m = max(0, .) clips often: still agrees with the reference."""
+    n0, L0 = thermal_states(1, seed=4)
+    t = np.array([0.0, 2e-5])
+    rn, rL = reference(n0, L0, t, 0.0, [6], [1e10])
+    ns, Ls = run(n0, L0, 0.0, 6, 1e10, 2e-5, 2e-5, spp=64)
+    nd = np.cross(Ls[0], ns[0]) / IX
+    assert np.min(1 + 1e10 * R**2 * (ns[0, :, 1] * nd[:, 1] + ns[0, :, 2] * nd[:, 2])) < 1.0
+    assert abs(eps(ns[0, -1], Ls[0, -1], 0.0) / eps(rn[0, -1], rL[0, -1], 0.0) - 1) < 1e-4
+
+
+def test_rejects_bad_input():
+    n0, L0 = thermal_states(2, seed=1)
+    with pytest.raises(ValueError):
+        run(n0, L0, 0.0, 9, 1e7, 1e-4, 1e-4)
+    with pytest.raises(ValueError):
+        run(n0, L0[:1], 0.0, 6, 1e7, 1e-4, 1e-4)
