@@ -157,3 +157,17 @@ def test_cli_detect_json_follows_p_y():
     assert abs(vals[0]["px_homodyne"]) < 1e-6 * abs(vals[0]["p45_homodyne"])  # p_z = 0 here
     bad = runner.invoke(app, ["detect", "--offset", "4 kg"])
     assert bad.exit_code == 2 and "offset" in bad.output
+
+
+def test_fast_results_do_not_depend_on_chunks_or_workers(tmp_path):
+    data = {
+        "trap": {"angular_frequency": 2.19e6, "ellipticity": 0.3},
+        "feedback": {"signal": "xi+eta", "strength": "1e9 s/m^2"},
+        "run": {"trajectories": 37, "duration": "50 us", "seed": 9},
+        "output": {"sample_interval": "5 us"},
+    }
+    cfg = parse_config(data, "t")
+    a, b = tmp_path / "a.nc", tmp_path / "b.nc"
+    run_ensemble(cfg, a, workers=1, chunk_size=37)
+    run_ensemble(cfg, b, workers=2, chunk_size=5)  # lanes and blocks fall differently
+    assert a.read_bytes() == b.read_bytes()

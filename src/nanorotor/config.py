@@ -51,7 +51,6 @@ AngularFrequency = Annotated[float, _quantity("rad/s")]
 Temperature = Annotated[float, _quantity("K")]
 Angle = Annotated[float, _quantity("rad")]
 Pressure = Annotated[float, _quantity("Pa")]
-NoisePSD = Annotated[float, _quantity("1/s^2/Hz")]
 
 
 class _Section(BaseModel):
@@ -118,8 +117,6 @@ class FeedbackConfig(_Section):
     signal: Literal[SIGNALS] = "none"  # type: ignore[valid-type]
     strength: Strength = Field(default=0.0, ge=0)
     schedule: list[ScheduleEntry] = Field(default_factory=list)
-    detection_noise: NoisePSD = Field(default=0.0, ge=0)
-    delay: Time = Field(default=0.0, ge=0)
     max_modulation: float | None = Field(default=None, ge=0)
 
     @model_validator(mode="after")
@@ -134,8 +131,6 @@ class FeedbackConfig(_Section):
             self.signal,
             self.strength,
             tuple((e.time, e.strength) for e in self.schedule),
-            self.detection_noise,
-            self.delay,
             self.max_modulation,
         )
 

@@ -47,17 +47,38 @@ def initial_states(config: Config, system: System, indices) -> EulerStates:
 
 
 def integrate_states(
-    config: Config, system: System, states: EulerStates, times: np.ndarray, workers: int = 1
+    config: Config,
+    system: System,
+    states: EulerStates,
+    times: np.ndarray,
+    workers: int = 1,
+    indices=None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(n, L) samples (N, S, 3) of ``states`` with the config's method."""
+    """(n, L) samples (N, S, 3) of ``states`` with the config's method.
+
+    With noise, trajectory ``indices`` (default 0..N-1) select the random streams.
+    """
+    idx = np.arange(len(states)) if indices is None else np.atleast_1d(indices)
+    noisy = system.environment.active
     if config.run.method == "reference":
+        if noisy:
+            from .integrators.reference_sde import integrate_reference_sde
+
+            n0, L0 = states.to_vector(system)
+            return integrate_reference_sde(system, n0, L0, times, seed=config.run.seed, indices=idx)
         from .integrators.reference import integrate_reference
 
         return integrate_reference(system, states, times)
-    from .integrators.fast import integrate_fast
+    from .integrators.fast import integrate_fast, noise_rng_states
 
+    rng = noise_rng_states(config.run.seed, idx) if noisy else None
     return integrate_fast(
-        system, states, times, steps_per_period=config.run.steps_per_period, workers=workers
+        system,
+        states,
+        times,
+        steps_per_period=config.run.steps_per_period,
+        workers=workers,
+        rng_state=rng,
     )
 
 
@@ -66,7 +87,7 @@ def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[
     system = config.system()
     times = config.sample_times()
     states = initial_states(config, system, indices)
-    n, L = integrate_states(config, system, states, times, workers=workers)
+    n, L = integrate_states(config, system, states, times, workers=workers, indices=indices)
     return observables(n, L, system, times, config.output.variables)
 
 

@@ -18,12 +18,59 @@ def integrate_fast(
     *,
     steps_per_period: float | None = None,
     workers: int | None = None,
+    rng_state: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(n, L) samples (N, S, 3) at equally spaced ``times`` (s), times[0] the initial time."""
+    """(n, L) samples (N, S, 3) at equally spaced ``times`` (s), times[0] the initial time.
+
+    With gas or shot noise, ``rng_state`` ((N, 4) uint64, see :func:`noise_rng_states`) holds
+    each trajectory's random stream; it is advanced in place.
+    """
     n0, L0 = states.to_vector(system)
     return integrate_vector(
-        system, n0, L0, times, steps_per_period=steps_per_period, workers=workers
+        system,
+        n0,
+        L0,
+        times,
+        steps_per_period=steps_per_period,
+        workers=workers,
+        rng_state=rng_state,
     )
+
+
+def noise_rng_states(seed: int, indices) -> np.ndarray:
+    """(N, 4) uint64 xoshiro256+ states: trajectory k's stream depends only on (seed, k)."""
+    from ..integrators.reference_sde import STREAM_NOISE
+
+    return np.array(
+        [
+            np.random.SeedSequence((int(seed), STREAM_NOISE, int(k))).generate_state(4, np.uint64)
+            for k in np.atleast_1d(indices)
+        ],
+        dtype=np.uint64,
+    ).reshape(-1, 4)
+
+
+def noise_parameters(system: System) -> dict:
+    """Keyword arguments of the kernel for the system's gas and shot noise."""
+    import math
+
+    from scipy import constants as sc
+
+    env = system.environment
+    out: dict = {"gas_damping": system.gas_damping, "gas_kT": sc.k * system.gas_temperature}
+    if env.shot_noise:
+        from ..noise import effective_field_amplitude
+
+        p, tr = system.particle, system.trap
+        k = 2 * math.pi / tr.wavelength
+        K = sc.hbar * k**3 / (24 * math.pi * sc.epsilon_0)
+        E0 = effective_field_amplitude(p, tr)
+        out["shot_noise"] = (
+            math.sqrt(2 * K) * p.polarizability_anisotropy,
+            E0 * math.cos(tr.ellipticity),
+            E0 * math.sin(tr.ellipticity),
+        )
+    return out
 
 
 def integrate_vector(
@@ -34,6 +81,7 @@ def integrate_vector(
     *,
     steps_per_period: float | None = None,
     workers: int | None = None,
+    rng_state: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """As :func:`integrate_fast` from initial axes n0 (N, 3) and angular momenta L0 (N, 3)."""
     import numba
@@ -64,4 +112,7 @@ def integrate_vector(
         steps_per_sample=steps_per_sample,
         n_samples=times.size,
         t0=float(times[0]),
+        modulation_bounds=fb.clip_bounds(),
+        rng_state=rng_state,
+        **(noise_parameters(system) if system.environment.active else {}),
     )

@@ -255,19 +255,69 @@ def _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code):
     return Lx + tx * f, Ly + ty * f, Lz + tz * f
 
 
-_LANES = 8
+_LANES = 32  # trajectories per block: two AVX-512 registers of doubles per quantity
+_FMV = {"contract", "nsz", "arcp"}  # no reassociation: lane results do not depend on neighbours
 
 
-@njit(cache=True, fastmath=_FM, parallel=True)
+@njit(cache=True, inline="always")
+def _next_u64(st, l):
+    """xoshiro256+ (Blackman & Vigna 2018): the next 64-bit output of lane l's state."""
+    s0, s1, s2, s3 = st[l, 0], st[l, 1], st[l, 2], st[l, 3]
+    result = s0 + s3
+    t = s1 << np.uint64(17)
+    s2 ^= s0
+    s3 ^= s1
+    s1 ^= s2
+    s0 ^= s3
+    s2 ^= t
+    s3 = (s3 << np.uint64(45)) | (s3 >> np.uint64(19))
+    st[l, 0], st[l, 1], st[l, 2], st[l, 3] = s0, s1, s2, s3
+    return result
+
+
+@njit(cache=True, inline="always")
+def _uniform(st, l):
+    """A double uniform in (0, 1] from the top 53 bits."""
+    return (float(_next_u64(st, l) >> np.uint64(11)) + 1.0) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, inline="always")
+def _normal_pair(st, l):
+    """Two independent standard normals (Box-Muller)."""
+    r = math.sqrt(-2.0 * math.log(_uniform(st, l)))
+    phi = 2.0 * math.pi * _uniform(st, l)
+    return r * math.cos(phi), r * math.sin(phi)
+
+
+@njit(cache=True, fastmath=_FMV, parallel=True)
 def _splitting_kernel(
     n0, L0, inv_ix, a2c2, a2s2, r2, code, chi_times, chi_values, t0, dt, sps, nsamp, a, b,
-    out_n, out_L,
+    m_lo, m_hi, noise, ou, shot, rng, out_n, out_L,
 ):
+    """Lane-vectorised splitting kernel (see module docstring).
+
+    Each quantity of a block of _LANES trajectories lives in a short array, and every sub-flow
+    is a branch-free loop over the lanes, which LLVM compiles to SIMD instructions. The rare
+    cases that the branch-free forms do not cover (rotation angle >= 1/4 in one drift, kick
+    exponent |x| >= 1e-2) are redone per lane with the exact scalar flows afterwards, from saved
+    copies, so a lane's result never depends on its neighbours (bitwise reproducible whatever
+    the chunking).
+
+    noise: 0 none, else an Ornstein-Uhlenbeck step for the gas and/or a shot-noise kick after
+    every step (the trailing drift is then not merged). ou = (e_perp, s_perp, e_par, s_par),
+    shot = (sigma, E0 cos th, E0 sin th); rng: (N, 4) uint64 xoshiro256+ states, advanced in place.
+    """
     N = n0.shape[0]
     W = _LANES
     nblk = (N + W - 1) // W
     ns = b.shape[0]
     nchi = chi_times.shape[0]
+    wpy = 1.0 if (code == 1 or code == 3) else 0.0
+    wpz = 1.0 if (code == 2 or code == 3) else 0.0
+    wxi = 1.0 if (code == 4 or code == 6) else 0.0
+    weta = 1.0 if (code == 5 or code == 6) else 0.0
+    use_gas = ou[0] < 1.0
+    use_shot = shot[0] > 0.0
     for blk in prange(nblk):
         i0 = blk * W
         m = min(W, N - i0)
@@ -277,6 +327,12 @@ def _splitting_kernel(
         Lx = np.empty(W)
         Ly = np.empty(W)
         Lz = np.empty(W)
+        ox = np.empty(W)
+        oy = np.empty(W)
+        oz = np.empty(W)
+        p2a = np.empty(W)
+        xa = np.empty(W)
+        st = np.empty((W, 4), dtype=np.uint64)
         for l in range(W):
             i = i0 + l if l < m else i0
             nx[l] = n0[i, 0]
@@ -285,6 +341,8 @@ def _splitting_kernel(
             Lx[l] = L0[i, 0]
             Ly[l] = L0[i, 1]
             Lz[l] = L0[i, 2]
+            for q in range(4):
+                st[l, q] = rng[i, q]
         for l in range(m):
             out_n[i0 + l, 0, 0] = nx[l]
             out_n[i0 + l, 0, 1] = ny[l]
@@ -294,29 +352,137 @@ def _splitting_kernel(
             out_L[i0 + l, 0, 2] = Lz[l]
         j = 0
         step = 0
+        pend = 0.0  # trailing drift of the previous step, merged into the next leading drift
         for s in range(1, nsamp):
-            pend = 0.0  # trailing drift of the previous step, merged into the next leading drift
             for _k in range(sps):
                 t = t0 + step * dt
                 while j + 1 < nchi and chi_times[j + 1] <= t + 1e-6 * dt:
                     j += 1
                 fb = chi_values[j] * r2 * inv_ix
-                for st in range(ns):
-                    c = (a[st] + pend) * dt * inv_ix
-                    pend = 0.0
-                    if c != 0.0:
-                        for l in range(W):
-                            nx[l], ny[l], nz[l] = _drift(nx[l], ny[l], nz[l], Lx[l], Ly[l], Lz[l], c)
-                    tk = b[st] * dt
+                last = noise != 0 or _k == sps - 1
+                for sub in range(ns + 1):
+                    if sub < ns:
+                        c = (a[sub] + pend) * dt * inv_ix
+                        pend = 0.0
+                    elif last:
+                        c = a[ns] * dt * inv_ix
+                    else:
+                        pend = a[ns]
+                        break
+                    # ---- drift: Rodrigues rotation with the series of sin(p)/p, (1-cos p)/p^2
+                    big = False
                     for l in range(W):
-                        Lx[l], Ly[l], Lz[l] = _kick(
-                            nx[l], ny[l], nz[l], Lx[l], Ly[l], Lz[l], tk, a2c2, a2s2, fb, code
-                        )
-                pend = a[ns]
+                        ux = Lx[l] * c
+                        uy = Ly[l] * c
+                        uz = Lz[l] * c
+                        p2 = ux * ux + uy * uy + uz * uz
+                        p2a[l] = p2
+                        big |= p2 >= 0.0625
+                        x = nx[l]
+                        y = ny[l]
+                        z = nz[l]
+                        ox[l] = x
+                        oy[l] = y
+                        oz[l] = z
+                        s1 = 1.0 + p2 * (-1.0 / 6.0 + p2 * (1.0 / 120.0 + p2 * (
+                            -1.0 / 5040.0 + p2 * (1.0 / 362880.0 + p2 * (
+                                -1.0 / 39916800.0 + p2 / 6227020800.0)))))
+                        s2 = 0.5 + p2 * (-1.0 / 24.0 + p2 * (1.0 / 720.0 + p2 * (
+                            -1.0 / 40320.0 + p2 * (1.0 / 3628800.0 + p2 * (
+                                -1.0 / 479001600.0 + p2 / 87178291200.0)))))
+                        cx = uy * z - uz * y
+                        cy = uz * x - ux * z
+                        cz = ux * y - uy * x
+                        un = ux * x + uy * y + uz * z
+                        nx[l] = x + s1 * cx + s2 * (ux * un - x * p2)
+                        ny[l] = y + s1 * cy + s2 * (uy * un - y * p2)
+                        nz[l] = z + s1 * cz + s2 * (uz * un - z * p2)
+                    if big:
+                        for l in range(W):
+                            if p2a[l] >= 0.0625:
+                                nx[l], ny[l], nz[l] = _drift(ox[l], oy[l], oz[l], Lx[l], Ly[l],
+                                                             Lz[l], c)
+                    if sub == ns:
+                        break
+                    # ---- kick: exact flow of L' = m tau(n), m = clip(1 + c.L) in [m_lo, m_hi]
+                    tk = b[sub] * dt
+                    wide = False
+                    for l in range(W):
+                        x = nx[l]
+                        y = ny[l]
+                        z = nz[l]
+                        fx = a2c2 * x
+                        fy = a2s2 * y
+                        tx = -z * fy
+                        ty = z * fx
+                        tz = x * fy - y * fx
+                        qy = wpy * x * y
+                        qz = wpz * x * z
+                        gx = qy * y + qz * z
+                        gy = qy * x + wxi * y
+                        gz = qz * x + weta * z
+                        wx = y * gz - z * gy
+                        wy = z * gx - x * gz
+                        wz = x * gy - y * gx
+                        lx = Lx[l]
+                        ly = Ly[l]
+                        lz = Lz[l]
+                        ox[l] = lx
+                        oy[l] = ly
+                        oz[l] = lz
+                        s0 = 1.0 + fb * (wx * lx + wy * ly + wz * lz)
+                        xx = fb * (wx * tx + wy * ty + wz * tz) * tk
+                        xa[l] = xx
+                        wide |= abs(xx) >= 1e-2
+                        e = 1.0 + xx * (0.5 + xx * (1.0 / 6.0 + xx * (
+                            1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0))))
+                        f = tk * s0 * e
+                        f = tk * m_lo if s0 <= m_lo else f
+                        f = tk * m_hi if s0 >= m_hi else f
+                        Lx[l] = lx + tx * f
+                        Ly[l] = ly + ty * f
+                        Lz[l] = lz + tz * f
+                    if wide:
+                        for l in range(W):
+                            if abs(xa[l]) >= 1e-2:
+                                Lx[l], Ly[l], Lz[l] = _kick_clipped(
+                                    nx[l], ny[l], nz[l], ox[l], oy[l], oz[l], tk, a2c2, a2s2,
+                                    fb, code, m_lo, m_hi)
                 step += 1
-            c = pend * dt * inv_ix
+                if noise != 0:
+                    for l in range(W):  # scalar: log/sqrt/sin/cos of Box-Muller
+                        x = nx[l]
+                        y = ny[l]
+                        z = nz[l]
+                        if use_gas:
+                            g1, g2 = _normal_pair(st, l)
+                            g3, g4 = _normal_pair(st, l)
+                            ln = Lx[l] * x + Ly[l] * y + Lz[l] * z
+                            gn = g1 * x + g2 * y + g3 * z
+                            lpar = ou[2] * ln + ou[3] * g4
+                            Lx[l] = ou[0] * (Lx[l] - ln * x) + ou[1] * (g1 - gn * x) + lpar * x
+                            Ly[l] = ou[0] * (Ly[l] - ln * y) + ou[1] * (g2 - gn * y) + lpar * y
+                            Lz[l] = ou[0] * (Lz[l] - ln * z) + ou[1] * (g3 - gn * z) + lpar * z
+                        if use_shot:
+                            a1, a2 = _normal_pair(st, l)
+                            a3, b1 = _normal_pair(st, l)
+                            b2, b3 = _normal_pair(st, l)
+                            ar = shot[1] * x  # Re(n.E), E = E0 (cos th, i sin th, 0)
+                            ai = shot[2] * y  # Im(n.E)
+                            na = x * a1 + y * a2 + z * a3
+                            nb = x * b1 + y * b2 + z * b3
+                            # dL = sigma [ar n x xi1 + ai n x xi2 - (n.xi1) Re(E x n)
+                            #              - (n.xi2) Im(E x n)]       (docs/noise.md)
+                            Lx[l] += shot[0] * (ar * (y * a3 - z * a2) + ai * (y * b3 - z * b2)
+                                                - nb * shot[2] * z)
+                            Ly[l] += shot[0] * (ar * (z * a1 - x * a3) + ai * (z * b1 - x * b3)
+                                                + na * shot[1] * z)
+                            Lz[l] += shot[0] * (ar * (x * a2 - y * a1) + ai * (x * b2 - y * b1)
+                                                - na * shot[1] * y + nb * shot[2] * x)
             for l in range(W):
-                x, y, z = _drift(nx[l], ny[l], nz[l], Lx[l], Ly[l], Lz[l], c)
+                x = nx[l]
+                y = ny[l]
+                z = nz[l]
                 # cheap renormalisation once per sample (|n| is conserved up to rounding)
                 r = 1.5 - 0.5 * (x * x + y * y + z * z)
                 nx[l] = x * r
@@ -329,6 +495,27 @@ def _splitting_kernel(
                 out_L[i0 + l, s, 0] = Lx[l]
                 out_L[i0 + l, s, 1] = Ly[l]
                 out_L[i0 + l, s, 2] = Lz[l]
+        for l in range(m):
+            for q in range(4):
+                rng[i0 + l, q] = st[l, q]
+
+
+@njit(cache=True, fastmath=_FM)
+def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi):
+    """The exact kick (:func:`_kick`) with m clipped to [m_lo, m_hi] (scalar, rare cases)."""
+    fx = a2c2 * nx
+    fy = a2s2 * ny
+    tx = -nz * fy
+    ty = nz * fx
+    tz = nx * fy - ny * fx
+    if m_lo > 0.0 or m_hi < math.inf:
+        Ln = _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
+        # mean modulation over the kick, from the exact unclipped flow, then clipped
+        mt = ((Ln[0] - Lx) * tx + (Ln[1] - Ly) * ty + (Ln[2] - Lz) * tz) / (
+            (tx * tx + ty * ty + tz * tz) * tk + 1e-300)
+        mt = min(max(mt, m_lo), m_hi)
+        return Lx + tx * tk * mt, Ly + ty * tk * mt, Lz + tz * tk * mt
+    return _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
 
 
 # --------------------------------------------------------------------------------------------
@@ -429,6 +616,11 @@ def integrate_ensemble(
     order: int = 8,
     method: str | None = None,
     t0: float = 0.0,
+    modulation_bounds: tuple[float, float] = (0.0, math.inf),
+    gas_damping: tuple[float, float] = (0.0, 0.0),
+    gas_kT: float = 0.0,
+    shot_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    rng_state: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Integrate N rotors; returns (n, L) samples, each (N, n_samples, 3).
 
@@ -437,7 +629,14 @@ def integrate_ensemble(
     (a key of ``METHODS``, or ``"rk4"`` for the non-geometric comparison) overrides it. ``t0`` is
     the time of the initial state, so a run can be continued in chunks: chi(t) is looked up at
     t0 + k dt. ``inertia_axial`` is not needed by the equations of motion in vector form (L.n is
-    conserved and carries the spin); it is accepted for a uniform interface and checked.
+    conserved and carries the spin); it is used by the gas noise.
+
+    Noise (docs/noise.md): ``gas_damping`` = (Gamma_perp, Gamma_par) (1/s) with the gas at
+    ``gas_kT`` (J) adds an exact Ornstein-Uhlenbeck step of L (n fixed) after every step;
+    ``shot_noise`` = (sqrt(2 K) (alpha_z - alpha_x), E0 cos th, E0 sin th), K = hbar k^3/(24 pi
+    eps0), adds the photon-recoil kick. ``rng_state`` (N, 4) uint64 xoshiro256+ states (one
+    stream per trajectory) is required with noise and advanced in place.
+    ``modulation_bounds`` = (m_min, m_max) clips the feedback modulation.
     """
     n0 = np.ascontiguousarray(n0, dtype=np.float64)
     L0 = np.ascontiguousarray(L0, dtype=np.float64)
@@ -482,9 +681,30 @@ def integrate_ensemble(
         float(feedback_length) ** 2, signal_code, chi_times, chi_values, float(t0), float(dt),
         steps_per_sample, n_samples,
     )
+    m_lo, m_hi = (float(v) for v in modulation_bounds)
+    if not (0.0 <= m_lo <= 1.0 <= m_hi):
+        raise ValueError(f"modulation_bounds must satisfy 0 <= min <= 1 <= max, got {modulation_bounds}")
+    g_perp, g_par = (float(v) for v in gas_damping)
+    if g_perp < 0 or g_par < 0 or gas_kT < 0:
+        raise ValueError("gas damping rates and gas_kT must be >= 0")
+    ou = np.ones(4)
+    if g_perp > 0 or g_par > 0:
+        e_perp, e_par = math.exp(-g_perp * dt), math.exp(-g_par * dt)
+        ou = np.array([e_perp, math.sqrt(inertia_perp * gas_kT * -math.expm1(-2 * g_perp * dt)),
+                       e_par, math.sqrt(inertia_axial * gas_kT * -math.expm1(-2 * g_par * dt))])
+    shot = np.array([float(shot_noise[0]) * math.sqrt(dt), float(shot_noise[1]),
+                     float(shot_noise[2])])
+    noise = int(ou[0] < 1.0 or shot[0] > 0.0)
+    if noise:
+        if method == "rk4":
+            raise ValueError("noise needs a splitting method")
+        if rng_state is None or rng_state.shape != (N, 4) or rng_state.dtype != np.uint64:
+            raise ValueError("noise needs rng_state, an (N, 4) uint64 array")
+    else:
+        rng_state = np.zeros((N, 4), dtype=np.uint64)
     if method == "rk4":
         _rk4_kernel(*args, out_n, out_L)
     else:
         a, b = method_coefficients(method)
-        _splitting_kernel(*args, a, b, out_n, out_L)
+        _splitting_kernel(*args, a, b, m_lo, m_hi, noise, ou, shot, rng_state, out_n, out_L)
     return out_n, out_L
