@@ -10,11 +10,13 @@ from scipy.signal import welch
 
 from nanorotor.config import ConfigError, parse_config
 from nanorotor.ensemble import initial_states, integrate_states
+from nanorotor.feedback import Feedback
 from nanorotor.integrators.fast import integrate_vector, noise_rng_states
 from nanorotor.integrators.reference_sde import integrate_reference_sde
 from nanorotor.state import energy_vector
 from nanorotor.system import Environment, System
 from nanorotor.thermal import thermal_states
+from nanorotor.trap import Trap
 from nanorotor.units import to_si
 
 from .test_thermal import exact_mean_energy
@@ -138,6 +140,9 @@ def test_high_vacuum_matches_noiseless():
         ({"noise": {"shot_noise": "yes"}}, ["noise.shot_noise", "boolean"]),
         ({"noise": {"photons": True}}, ["noise.photons", "unknown key"]),
         ({"feedback": {"max_modulation": -0.5}}, ["feedback.max_modulation"]),
+        ({"feedback": {"delay": "-1 us"}}, ["feedback.delay"]),
+        ({"feedback": {"detection_noise": "1 m"}}, ["feedback.detection_noise"]),
+        ({"feedback": {"delay": "1 us"}, "run": {"method": "reference"}}, ["method = 'fast'"]),
     ],
 )
 def test_bad_noise_settings_refused(env, words):
@@ -145,3 +150,64 @@ def test_bad_noise_settings_refused(env, words):
         parse_config(env, "t")
     for w in words:
         assert w in str(exc.value)
+
+
+def _small_states(s, N, omega3, seed):
+    """Small-amplitude (0.01 rad) Gaussian states: xi, eta and rates independent."""
+    rng = np.random.default_rng(seed)
+    xi, eta = 0.01 * rng.standard_normal((2, N))
+    xd, ed = 0.01 * s.omega * rng.standard_normal((2, N))
+    nx = np.sqrt(1 - xi**2 - eta**2)
+    n = np.stack([nx, xi, eta], -1)
+    nd = np.stack([-(xi * xd + eta * ed) / nx, xd, ed], -1)
+    return n, s.inertia_perp * np.cross(n, nd) + s.inertia_axial * omega3 * n
+
+
+def test_detection_noise_heats_at_the_parametric_rate():
+    """White noise of one-sided PSD S on the measured q q' modulates the potential by
+    eps = chi R^2 noise; a parametrically driven oscillator heats at
+    Gamma = pi^2 nu^2 S_eps(2 nu) = omega^2 S_eps / 4 (Savard, O'Hara & Thomas, PRA 56, R1095
+    (1997); checked here against a 1-D RK4 simulation: 935 +- 16 /s vs 951 /s), times
+    sinc^2(omega dt) for noise held over a step. Difference of two runs with the same states
+    and chi = 1e7 s/m^2 with and without the noise; tolerance 4 standard errors."""
+    N, S, window = 4000, 1.6e5, 0.2e-3
+    base = System(trap=Trap(angular_frequency=2.19e6), feedback=Feedback("xi", 1e7))
+    noisy = base.replace(feedback=Feedback("xi", 1e7, detection_noise=S))
+    n0, L0 = _small_states(base, N, 3e5, seed=4)
+    t = np.array([0.0, window])
+    e = [energy_vector(*_run(s, n0, L0, t), s.inertia_perp, s.depth, 0.0) for s in (base, noisy)]
+    d = (e[1][:, -1] - e[0][:, -1]) / e[0][:, 0].mean() / window
+    h = base.period / 16
+    chi_r2 = 1e7 * base.feedback_length**2
+    gamma = base.omega**2 / 4 * chi_r2**2 * S * (math.sin(base.omega * h) / (base.omega * h)) ** 2
+    assert abs(d.mean() - gamma) < 4 * d.std(ddof=1) / math.sqrt(N)
+
+
+@pytest.mark.parametrize("fraction, factor", [(0.5, 1.0), (0.25, -1.0)])
+def test_feedback_delay_shifts_the_phase_of_the_cooling(fraction, factor):
+    """q q' oscillates at 2 omega, so a delay tau multiplies the cooling power by
+    cos(2 omega tau) (small omega_c tau): a delay of T/2 cools as without delay, T/4 heats as
+    strongly. Controlled ensemble (A+ = 0.01, A- = 0.007 rad, 6 x 6 mode phases,
+    omega3 = 1e5 rad/s so omega_c tau < 0.05); tolerance 5 % of the undelayed power."""
+    from nanorotor.reproduce.checks import _states_from_modes
+
+    s = System(trap=Trap(angular_frequency=2.19e6), feedback=Feedback("xi", 1e7))
+    ph = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    dp, dm = (a.ravel() for a in np.meshgrid(ph, ph))
+    n0, L0 = _states_from_modes(s, 1e5, np.full(dp.size, 0.01), np.full(dp.size, 0.007), dp, dm)
+    t = np.array([0.0, 0.5e-3])
+    powers = []
+    for delay in (0.0, fraction * s.period):
+        sd = s.replace(feedback=Feedback("xi", 1e7, delay=delay))
+        n, L = integrate_vector(sd, n0, L0, t)
+        e = energy_vector(n, L, s.inertia_perp, s.depth, 0.0)
+        powers.append((e[:, -1] - e[:, 0]).mean())
+    assert powers[0] < 0
+    assert powers[1] / powers[0] == pytest.approx(factor, abs=0.05)
+
+
+def test_too_short_delay_is_refused():
+    s = System(feedback=Feedback("py", 1e7, delay=0.05 * System().period))
+    n0, L0 = np.tile([1.0, 0, 0], (2, 1)), np.zeros((2, 3))
+    with pytest.raises(ValueError, match="delay"):
+        integrate_vector(s, n0, L0, np.array([0.0, 1e-6]))

@@ -54,8 +54,12 @@ def reference(n0, L0, t_eval, theta, codes, chis):
     def rhs(t, y):
         nx, ny, nz, lx, ly, lz = y.reshape(K, 6).T
         dx, dy, dz = ly * nz - lz * ny, lz * nx - lx * nz, lx * ny - ly * nx
-        qq = (py * nx * ny * (dx * ny + nx * dy) + pz * nx * nz * (dx * nz + nx * dz)
-              + xi * ny * dy + eta * nz * dz)
+        qq = (
+            py * nx * ny * (dx * ny + nx * dy)
+            + pz * nx * nz * (dx * nz + nx * dz)
+            + xi * ny * dy
+            + eta * nz * dz
+        )
         m = np.maximum(0.0, 1.0 + fbw * qq)
         fx, fy = c2 * nx, s2 * ny
         return np.stack([dx, dy, dz, -nz * fy * m, nz * fx * m, (nx * fy - ny * fx) * m], 1).ravel()
@@ -72,9 +76,18 @@ def run(n0, L0, theta, code, chi, t_end, sample, spp=default_steps_per_period, *
     kw.setdefault("chi_times", np.array([0.0]))
     kw.setdefault("chi_values", np.array([chi]))
     return integrate_ensemble(
-        n0, L0, inertia_perp=IX, inertia_axial=IZ, depth=A, ellipticity=theta,
-        feedback_length=R, signal_code=code, dt=dt, steps_per_sample=sps,
-        n_samples=int(round(t_end / sample)) + 1, **kw,
+        n0,
+        L0,
+        inertia_perp=IX,
+        inertia_axial=IZ,
+        depth=A,
+        ellipticity=theta,
+        feedback_length=R,
+        signal_code=code,
+        dt=dt,
+        steps_per_sample=sps,
+        n_samples=int(round(t_end / sample)) + 1,
+        **kw,
     )
 
 
@@ -97,7 +110,9 @@ def test_invariants_and_sample0():
     np.testing.assert_array_equal(Ls[:, 0], L0)
     np.testing.assert_allclose(np.linalg.norm(ns, axis=2), 1.0, atol=1e-14)
     ln = np.sum(ns * Ls, axis=2)
-    np.testing.assert_allclose(ln, np.broadcast_to(ln[:, :1], ln.shape), rtol=0, atol=1e-10 * np.abs(Ls).max())
+    np.testing.assert_allclose(
+        ln, np.broadcast_to(ln[:, :1], ln.shape), rtol=0, atol=1e-10 * np.abs(Ls).max()
+    )
 
 
 @pytest.mark.parametrize("method,order", [("strang", 2), ("bm4", 4), ("kl6", 6), ("kl8", 8)])
@@ -127,8 +142,13 @@ def test_energy_drift_no_feedback():
 # py under elliptical polarisation at chi=1e9 is unstable (energies grow without bound within
 # ~0.3 ms in both solvers), so it is not a meaningful accuracy case; see docs/integrator.md.
 CASES = [
-    (0.0, 1, 1e7), (0.0, 1, 1e9), (0.0, 6, 1e7), (0.0, 6, 1e9),
-    (TH_ELL, 1, 1e7), (TH_ELL, 6, 1e7), (TH_ELL, 6, 1e9),
+    (0.0, 1, 1e7),
+    (0.0, 1, 1e9),
+    (0.0, 6, 1e7),
+    (0.0, 6, 1e9),
+    (TH_ELL, 1, 1e7),
+    (TH_ELL, 6, 1e7),
+    (TH_ELL, 6, 1e9),
 ]
 
 
@@ -141,7 +161,7 @@ def reference_runs():
         n0, L0 = thermal_states(len(cs), theta=theta, seed=21)
         rn, rL = reference(n0, L0, t, theta, [c[1] for c in cs], [c[2] for c in cs])
         for i, c in enumerate(cs):
-            out[c] = (n0[i:i + 1], L0[i:i + 1], eps(rn[i], rL[i], theta))
+            out[c] = (n0[i : i + 1], L0[i : i + 1], eps(rn[i], rL[i], theta))
     return out
 
 

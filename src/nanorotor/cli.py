@@ -270,7 +270,9 @@ def detect(
 
 @app.command()
 def reproduce(
-    target: Annotated[str, typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | noise | all")] = "all",
+    target: Annotated[
+        str, typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | noise | all")
+    ] = "all",
     trajectories: Annotated[
         int | None, typer.Option(help="trajectories per ensemble; default: the paper's counts")
     ] = None,

@@ -51,6 +51,7 @@ AngularFrequency = Annotated[float, _quantity("rad/s")]
 Temperature = Annotated[float, _quantity("K")]
 Angle = Annotated[float, _quantity("rad")]
 Pressure = Annotated[float, _quantity("Pa")]
+NoisePSD = Annotated[float, _quantity("1/s^2/Hz")]
 
 
 class _Section(BaseModel):
@@ -118,6 +119,8 @@ class FeedbackConfig(_Section):
     strength: Strength = Field(default=0.0, ge=0)
     schedule: list[ScheduleEntry] = Field(default_factory=list)
     max_modulation: float | None = Field(default=None, ge=0)
+    detection_noise: NoisePSD = Field(default=0.0, ge=0)
+    delay: Time = Field(default=0.0, ge=0)
 
     @model_validator(mode="after")
     def _increasing(self) -> FeedbackConfig:
@@ -132,6 +135,8 @@ class FeedbackConfig(_Section):
             self.strength,
             tuple((e.time, e.strength) for e in self.schedule),
             self.max_modulation,
+            self.detection_noise,
+            self.delay,
         )
 
 
@@ -202,6 +207,16 @@ class Config(_Section):
     initial: InitialConfig | None = None
     run: RunConfig = Field(default_factory=RunConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
+
+    @model_validator(mode="after")
+    def _lab_feedback_needs_fast(self) -> Config:
+        fb = self.feedback
+        if self.run.method == "reference" and (fb.delay > 0 or fb.detection_noise > 0):
+            raise ValueError(
+                "feedback.delay and feedback.detection_noise need run.method = 'fast' "
+                "(the reference routes model an ideal detector)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _sampling(self) -> Config:

@@ -59,7 +59,9 @@ def integrate_states(
     With noise, trajectory ``indices`` (default 0..N-1) select the random streams.
     """
     idx = np.arange(len(states)) if indices is None else np.atleast_1d(indices)
-    noisy = system.environment.active
+    noisy = system.environment.active or (
+        system.feedback.active and system.feedback.detection_noise > 0
+    )
     if config.run.method == "reference":
         if noisy:
             from .integrators.reference_sde import integrate_reference_sde

@@ -84,6 +84,10 @@ class Feedback:
     schedule: tuple[tuple[float, float], ...] = field(default_factory=tuple)
     #: |m - 1| <= max_modulation (None: only m >= 0, a laser cannot have negative power)
     max_modulation: float | None = None
+    #: one-sided PSD (s^-2/Hz) of white noise added to the measured q q' (0: perfect detection)
+    detection_noise: float = 0.0
+    #: the modulation uses the signal measured this long before (s)
+    delay: float = 0.0
 
     def clip_bounds(self) -> tuple[float, float]:
         """(m_min, m_max) of the clipped modulation."""
@@ -92,6 +96,10 @@ class Feedback:
         return max(0.0, 1.0 - self.max_modulation), 1.0 + self.max_modulation
 
     def __post_init__(self) -> None:
+        for name in ("detection_noise", "delay"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"feedback {name} must be >= 0 and finite, got {v!r}")
         if self.max_modulation is not None and not (
             math.isfinite(self.max_modulation) and self.max_modulation >= 0
         ):

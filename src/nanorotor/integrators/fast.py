@@ -113,6 +113,8 @@ def integrate_vector(
         n_samples=times.size,
         t0=float(times[0]),
         modulation_bounds=fb.clip_bounds(),
+        detection_noise=fb.detection_noise if fb.active else 0.0,
+        delay=fb.delay if fb.active else 0.0,
         rng_state=rng_state,
         **(noise_parameters(system) if system.environment.active else {}),
     )

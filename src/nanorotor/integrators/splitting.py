@@ -149,6 +149,13 @@ def method_coefficients(method: str) -> tuple[np.ndarray, np.ndarray]:
     return a.copy(), b.copy()
 
 
+def min_delay_steps(method: str = DEFAULT_METHOD) -> float:
+    """The shortest feedback delay (in steps) whose interpolation needs no future samples:
+    the largest kick time offset within a step plus 2 (4-point Lagrange)."""
+    a, _b = method_coefficients(method)
+    return float(np.max(np.cumsum(a[:-1])) + 2.0)
+
+
 def choose_step(
     omega: float, sample_interval: float, steps_per_period: int | float = default_steps_per_period
 ) -> tuple[float, int]:
@@ -292,7 +299,7 @@ def _normal_pair(st, l):
 @njit(cache=True, fastmath=_FMV, parallel=True)
 def _splitting_kernel(
     n0, L0, inv_ix, a2c2, a2s2, r2, code, chi_times, chi_values, t0, dt, sps, nsamp, a, b,
-    m_lo, m_hi, noise, ou, shot, rng, out_n, out_L,
+    m_lo, m_hi, noise, ou, shot, rng, det_sigma, delay, out_n, out_L,
 ):
     """Lane-vectorised splitting kernel (see module docstring).
 
@@ -306,6 +313,12 @@ def _splitting_kernel(
     noise: 0 none, else an Ornstein-Uhlenbeck step for the gas and/or a shot-noise kick after
     every step (the trailing drift is then not merged). ou = (e_perp, s_perp, e_par, s_par),
     shot = (sigma, E0 cos th, E0 sin th); rng: (N, 4) uint64 xoshiro256+ states, advanced in place.
+
+    Lab feedback: det_sigma > 0 adds white noise of standard deviation det_sigma (1/s) to the
+    measured q q' once per step (held over the step); delay > 0 (in steps, >= the largest
+    kick offset + 2) makes every kick use the measured signal of that long ago, interpolated
+    (4-point Lagrange) from the step-start history; the modulation is then constant during
+    each kick. Before the first delayed sample exists the laser is unmodulated.
     """
     N = n0.shape[0]
     W = _LANES
@@ -318,6 +331,16 @@ def _splitting_kernel(
     weta = 1.0 if (code == 5 or code == 6) else 0.0
     use_gas = ou[0] < 1.0
     use_shot = shot[0] > 0.0
+    use_det = det_sigma > 0.0
+    use_delay = delay > 0.0
+    sync = noise != 0 or use_det or use_delay  # state needed at every step start
+    nhist = int(delay) + 8 if use_delay else 1
+    # time offsets (in steps) of the kicks within a step: cumulative drift coefficients
+    koff = np.empty(ns)
+    acc = 0.0
+    for q in range(ns):
+        acc += a[q]
+        koff[q] = acc
     for blk in prange(nblk):
         i0 = blk * W
         m = min(W, N - i0)
@@ -333,6 +356,8 @@ def _splitting_kernel(
         p2a = np.empty(W)
         xa = np.empty(W)
         st = np.empty((W, 4), dtype=np.uint64)
+        eta = np.zeros(W)  # detection noise of the current step, times chi R^2 / I_x units
+        hist = np.zeros((nhist, W))  # measured q q' at step starts (delay)
         for l in range(W):
             i = i0 + l if l < m else i0
             nx[l] = n0[i, 0]
@@ -359,7 +384,26 @@ def _splitting_kernel(
                 while j + 1 < nchi and chi_times[j + 1] <= t + 1e-6 * dt:
                     j += 1
                 fb = chi_values[j] * r2 * inv_ix
-                last = noise != 0 or _k == sps - 1
+                chir2 = chi_values[j] * r2
+                last = sync or _k == sps - 1
+                if use_det:
+                    for l in range(W):
+                        g1, _g2 = _normal_pair(st, l)
+                        eta[l] = det_sigma * g1
+                if use_delay:
+                    hrow = step % nhist
+                    for l in range(W):
+                        x = nx[l]
+                        y = ny[l]
+                        z = nz[l]
+                        qy = wpy * x * y
+                        qz = wpz * x * z
+                        gx = qy * y + qz * z
+                        gy = qy * x + wxi * y
+                        gz = qz * x + weta * z
+                        hist[hrow, l] = inv_ix * (
+                            Lx[l] * (y * gz - z * gy) + Ly[l] * (z * gx - x * gz)
+                            + Lz[l] * (x * gy - y * gx)) + eta[l]
                 for sub in range(ns + 1):
                     if sub < ns:
                         c = (a[sub] + pend) * dt * inv_ix
@@ -404,8 +448,37 @@ def _splitting_kernel(
                                                              Lz[l], c)
                     if sub == ns:
                         break
-                    # ---- kick: exact flow of L' = m tau(n), m = clip(1 + c.L) in [m_lo, m_hi]
                     tk = b[sub] * dt
+                    if use_delay:
+                        # ---- kick with the delayed measured signal: m constant over the kick
+                        pos = step + koff[sub] - delay
+                        i1 = int(math.floor(pos))
+                        fr = pos - i1
+                        have = i1 - 1 >= 0
+                        w0 = -fr * (fr - 1.0) * (fr - 2.0) / 6.0
+                        w1 = (fr + 1.0) * (fr - 1.0) * (fr - 2.0) / 2.0
+                        w2 = -(fr + 1.0) * fr * (fr - 2.0) / 2.0
+                        w3 = (fr + 1.0) * fr * (fr - 1.0) / 6.0
+                        r0 = (i1 - 1) % nhist
+                        r1 = i1 % nhist
+                        r2_ = (i1 + 1) % nhist
+                        r3 = (i1 + 2) % nhist
+                        for l in range(W):
+                            x = nx[l]
+                            y = ny[l]
+                            z = nz[l]
+                            fx = a2c2 * x
+                            fy = a2s2 * y
+                            sd = (w0 * hist[r0, l] + w1 * hist[r1, l] + w2 * hist[r2_, l]
+                                  + w3 * hist[r3, l])
+                            mm = 1.0 + chir2 * sd if have else 1.0
+                            mm = min(max(mm, m_lo), m_hi)
+                            f = tk * mm
+                            Lx[l] += -z * fy * f
+                            Ly[l] += z * fx * f
+                            Lz[l] += (x * fy - y * fx) * f
+                        continue
+                    # ---- kick: exact flow of L' = m tau(n), m = clip(1 + c.L) in [m_lo, m_hi]
                     wide = False
                     for l in range(W):
                         x = nx[l]
@@ -430,7 +503,7 @@ def _splitting_kernel(
                         ox[l] = lx
                         oy[l] = ly
                         oz[l] = lz
-                        s0 = 1.0 + fb * (wx * lx + wy * ly + wz * lz)
+                        s0 = 1.0 + fb * (wx * lx + wy * ly + wz * lz) + chir2 * eta[l]
                         xx = fb * (wx * tx + wy * ty + wz * tz) * tk
                         xa[l] = xx
                         wide |= abs(xx) >= 1e-2
@@ -447,7 +520,7 @@ def _splitting_kernel(
                             if abs(xa[l]) >= 1e-2:
                                 Lx[l], Ly[l], Lz[l] = _kick_clipped(
                                     nx[l], ny[l], nz[l], ox[l], oy[l], oz[l], tk, a2c2, a2s2,
-                                    fb, code, m_lo, m_hi)
+                                    fb, code, m_lo, m_hi, chir2 * eta[l])
                 step += 1
                 if noise != 0:
                     for l in range(W):  # scalar: log/sqrt/sin/cos of Box-Muller
@@ -501,8 +574,13 @@ def _splitting_kernel(
 
 
 @njit(cache=True, fastmath=_FM)
-def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi):
-    """The exact kick (:func:`_kick`) with m clipped to [m_lo, m_hi] (scalar, rare cases)."""
+def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift):
+    """The exact kick (:func:`_kick`) with m clipped to [m_lo, m_hi] (scalar, rare cases).
+
+    ``shift`` (detection noise times chi R^2) is added to s = 1 + c.L; it is constant over
+    the kick, so s = s0 exp(k t) still holds and the flow stays exact."""
+    if shift != 0.0:
+        return _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift)
     fx = a2c2 * nx
     fy = a2s2 * ny
     tx = -nz * fy
@@ -516,6 +594,37 @@ def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi):
         mt = min(max(mt, m_lo), m_hi)
         return Lx + tx * tk * mt, Ly + ty * tk * mt, Lz + tz * tk * mt
     return _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
+
+
+@njit(cache=True, fastmath=_FM)
+def _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift):
+    """Exact kick with s = 1 + shift + c.L, clipped to [m_lo, m_hi] (scalar, rare cases)."""
+    fx = a2c2 * nx
+    fy = a2s2 * ny
+    tx = -nz * fy
+    ty = nz * fx
+    tz = nx * fy - ny * fx
+    wpy = 1.0 if (code == 1 or code == 3) else 0.0
+    wpz = 1.0 if (code == 2 or code == 3) else 0.0
+    wxi = 1.0 if (code == 4 or code == 6) else 0.0
+    weta = 1.0 if (code == 5 or code == 6) else 0.0
+    qy = wpy * nx * ny
+    qz = wpz * nx * nz
+    gx = qy * ny + qz * nz
+    gy = qy * nx + wxi * ny
+    gz = qz * nx + weta * nz
+    wx = ny * gz - nz * gy
+    wy = nz * gx - nx * gz
+    wz = nx * gy - ny * gx
+    s0 = 1.0 + shift + fb * (wx * Lx + wy * Ly + wz * Lz)
+    if s0 <= m_lo:
+        f = tk * m_lo
+    elif s0 >= m_hi:
+        f = tk * m_hi
+    else:
+        x = fb * (wx * tx + wy * ty + wz * tz) * tk
+        f = tk * s0 * (math.expm1(x) / x if abs(x) > 1e-12 else 1.0 + 0.5 * x)
+    return Lx + tx * f, Ly + ty * f, Lz + tz * f
 
 
 # --------------------------------------------------------------------------------------------
@@ -621,6 +730,8 @@ def integrate_ensemble(
     gas_kT: float = 0.0,
     shot_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
     rng_state: np.ndarray | None = None,
+    detection_noise: float = 0.0,
+    delay: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Integrate N rotors; returns (n, L) samples, each (N, n_samples, 3).
 
@@ -637,6 +748,9 @@ def integrate_ensemble(
     eps0), adds the photon-recoil kick. ``rng_state`` (N, 4) uint64 xoshiro256+ states (one
     stream per trajectory) is required with noise and advanced in place.
     ``modulation_bounds`` = (m_min, m_max) clips the feedback modulation.
+    ``detection_noise``: one-sided PSD (s^-2/Hz) of white noise on the measured q q' (held
+    for a step, variance PSD / (2 dt)); ``delay`` (s): the modulation uses the signal measured
+    that long before (0, or at least ``min_delay_steps`` steps).
     """
     n0 = np.ascontiguousarray(n0, dtype=np.float64)
     L0 = np.ascontiguousarray(L0, dtype=np.float64)
@@ -695,7 +809,18 @@ def integrate_ensemble(
     shot = np.array([float(shot_noise[0]) * math.sqrt(dt), float(shot_noise[1]),
                      float(shot_noise[2])])
     noise = int(ou[0] < 1.0 or shot[0] > 0.0)
-    if noise:
+    if detection_noise < 0 or delay < 0:
+        raise ValueError("detection_noise and delay must be >= 0")
+    det_sigma = math.sqrt(detection_noise / (2.0 * dt)) if detection_noise > 0 else 0.0
+    delay_steps = delay / dt
+    if delay > 0 and method != "rk4":
+        need = min_delay_steps(method)
+        if delay_steps < need:
+            raise ValueError(
+                f"feedback delay {delay:.3g} s is shorter than {need:.2f} integration steps "
+                f"({need * dt:.3g} s), the least the delayed-signal interpolation supports; "
+                "use 0 or a longer delay")
+    if noise or det_sigma > 0:
         if method == "rk4":
             raise ValueError("noise needs a splitting method")
         if rng_state is None or rng_state.shape != (N, 4) or rng_state.dtype != np.uint64:
@@ -706,5 +831,6 @@ def integrate_ensemble(
         _rk4_kernel(*args, out_n, out_L)
     else:
         a, b = method_coefficients(method)
-        _splitting_kernel(*args, a, b, m_lo, m_hi, noise, ou, shot, rng_state, out_n, out_L)
+        _splitting_kernel(*args, a, b, m_lo, m_hi, noise, ou, shot, rng_state, det_sigma,
+                          delay_steps, out_n, out_L)
     return out_n, out_L

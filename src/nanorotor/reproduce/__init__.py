@@ -10,7 +10,12 @@ __all__ = ["TARGETS", "DEFAULT_TRAJECTORIES", "reproduce"]
 TARGETS = ("fig2", "fig3", "fig4", "fig5", "checks", "noise")
 #: the paper's counts (Fig. 3: 12,000 runs; Fig. 4(b): 1000 per point; single trajectories)
 DEFAULT_TRAJECTORIES = {
-    "fig2": 1, "fig3": 12000, "fig4": 1000, "fig5": 1, "checks": 200, "noise": 1000,
+    "fig2": 1,
+    "fig3": 12000,
+    "fig4": 1000,
+    "fig5": 1,
+    "checks": 200,
+    "noise": 1000,
 }
 
 
