@@ -171,3 +171,18 @@ def test_fast_results_do_not_depend_on_chunks_or_workers(tmp_path):
     run_ensemble(cfg, a, workers=1, chunk_size=37)
     run_ensemble(cfg, b, workers=2, chunk_size=5)  # lanes and blocks fall differently
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_resolved_config_round_trips():
+    """Results files and sweeps re-read the resolved config: it must validate to the same."""
+    data = {
+        "environment": {"pressure": "1e-3 Torr", "gas": "N2"},
+        "noise": {"shot_noise": True},
+        "feedback": {"signal": "py", "strength": "1e7 s/m^2", "max_modulation": 0.5,
+                     "schedule": [{"time": "1 ms", "strength": 1e8}]},
+        "initial": {"alpha": 0.1, "beta": 1.5},
+    }
+    cfg = parse_config(data, "t")
+    again = parse_config(json.loads(json.dumps(cfg.to_toml_dict())), "resolved")
+    assert again == cfg
+    assert load_config(None) == parse_config(load_config(None).to_toml_dict(), "resolved")

@@ -141,17 +141,24 @@ class FeedbackConfig(_Section):
 
 
 def _gas(v: Any) -> str | float:
+    """A gas name ("N2", "air", "He"), a molecular mass in kg, or a mass string ("28 u")."""
     from .noise import resolve_gas
 
-    if isinstance(v, str) and not v.strip():
-        raise ValueError("gas must be a name or a molecular mass")
-    if isinstance(v, str) and any(ch.isdigit() for ch in v):
-        v = to_si(v, "kg") if not v.strip().lower().endswith(("u", "amu", "da")) else v
+    if isinstance(v, bool) or not isinstance(v, str | int | float):
+        raise ValueError(f"gas must be a name or a molecular mass, got {v!r}")
     try:
         resolve_gas(v)
+        return v
     except ValueError as exc:
-        raise ValueError(str(exc)) from None
-    return v
+        first = str(exc)
+    if isinstance(v, str):
+        try:
+            mass = to_si(v, "kg")
+        except ValueError:
+            raise ValueError(first) from None
+        resolve_gas(mass)
+        return mass
+    raise ValueError(first)
 
 
 class EnvironmentConfig(_Section):
