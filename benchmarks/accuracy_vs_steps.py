@@ -73,12 +73,17 @@ def scipy_reference(n0, L0, t_eval, theta, codes, chis):
         dx = ly * nz - lz * ny
         dy = lz * nx - lx * nz
         dz = lx * ny - ly * nx
-        qq = (py * (nx * ny) * (dx * ny + nx * dy) + pz * (nx * nz) * (dx * nz + nx * dz)
-              + xi * ny * dy + eta * nz * dz)
+        qq = (
+            py * (nx * ny) * (dx * ny + nx * dy)
+            + pz * (nx * nz) * (dx * nz + nx * dz)
+            + xi * ny * dy
+            + eta * nz * dz
+        )
         m = np.maximum(0.0, 1.0 + fbw * qq)
         fx, fy = c2 * nx, s2 * ny
-        return np.stack([dx, dy, dz, -nz * fy * m, nz * fx * m, (nx * fy - ny * fx) * m],
-                        axis=1).ravel()
+        return np.stack(
+            [dx, dy, dz, -nz * fy * m, nz * fx * m, (nx * fy - ny * fx) * m], axis=1
+        ).ravel()
 
     y0 = np.concatenate([n0, L0 / (IX * OMEGA)], axis=1).ravel()
     tau = np.asarray(t_eval) * OMEGA
@@ -95,16 +100,30 @@ def run(method, spp, n0, L0, theta, code, chi, t_end, sample):
     dt, sps = choose_step(OMEGA, sample, spp)
     nsamp = int(round(t_end / sample)) + 1
     ns, Ls = integrate_ensemble(
-        n0, L0, inertia_perp=IX, inertia_axial=IZ, depth=A, ellipticity=theta,
-        feedback_length=R, signal_code=code, chi_times=np.array([0.0]),
-        chi_values=np.array([chi]), dt=dt, steps_per_sample=sps, n_samples=nsamp, method=method,
+        n0,
+        L0,
+        inertia_perp=IX,
+        inertia_axial=IZ,
+        depth=A,
+        ellipticity=theta,
+        feedback_length=R,
+        signal_code=code,
+        chi_times=np.array([0.0]),
+        chi_values=np.array([chi]),
+        dt=dt,
+        steps_per_sample=sps,
+        n_samples=nsamp,
+        method=method,
     )
     return ns, Ls
 
 
 def main():
-    methods = sys.argv[1].split(",") if len(sys.argv) > 1 else [
-        "strang", "yoshida4", "suzuki4", "bm4", "bm4k", "kl6", "kl8", "rk4"]
+    methods = (
+        sys.argv[1].split(",")
+        if len(sys.argv) > 1
+        else ["strang", "yoshida4", "suzuki4", "bm4", "bm4k", "kl6", "kl8", "rk4"]
+    )
     spps = [int(s) for s in sys.argv[2].split(",")] if len(sys.argv) > 2 else [6, 8, 12, 16, 24, 32]
     theta = 4 * math.pi / 32
     # reference trajectories with feedback (2 ms)
@@ -117,12 +136,14 @@ def main():
     rn, rL = scipy_reference(n0s, L0s, tt, theta, [c for c, _ in spec], [x for _, x in spec])
     print(f"# scipy reference: {time.perf_counter() - t1:.1f} s", flush=True)
     for i, (code, chi) in enumerate(spec):
-        cases.append((n0s[i:i + 1], L0s[i:i + 1], code, chi, energy(rn[i], rL[i], theta)))
+        cases.append((n0s[i : i + 1], L0s[i : i + 1], code, chi, energy(rn[i], rL[i], theta)))
     # drift ensemble, no feedback
     Nd, t_d = 200, 10e-3
     nd0, Ld0 = thermal_states(Nd, theta=theta, seed=7)
-    print(f"{'method':9s} {'spp':>4s} {'max rel err vs DOP853 (2 ms)':>28s} "
-          f"{'mean-E drift/10ms (N=200)':>26s} {'ns/traj-period':>15s}")
+    print(
+        f"{'method':9s} {'spp':>4s} {'max rel err vs DOP853 (2 ms)':>28s} "
+        f"{'mean-E drift/10ms (N=200)':>26s} {'ns/traj-period':>15s}"
+    )
     for meth in methods:
         run(meth, 8, nd0[:2], Ld0[:2], theta, 6, 1e7, 1e-5, 1e-5)  # compile
         for spp in spps:
@@ -138,8 +159,10 @@ def main():
             k = int(round(1e-3 / 1e-5))
             drift = (E[-k:].mean() - E[:k].mean()) / E[:k].mean()
             periods = Nd * t_d * OMEGA / (2 * math.pi)
-            print(f"{meth:9s} {spp:4d} {max(errs):28.2e} {drift:26.2e} {el / periods * 1e9:15.1f}",
-                  flush=True)
+            print(
+                f"{meth:9s} {spp:4d} {max(errs):28.2e} {drift:26.2e} {el / periods * 1e9:15.1f}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -72,8 +72,10 @@ def main() -> None:
     traj_ms = n * 80
     print("| workload | wall (s) | traj·ms/s | peak RSS (MB) | file (MB) | <eps> final (K) |")
     print("|---|---|---|---|---|---|")
-    print(f"| Fig. 3(d): {n} x 80 ms, 10 us samples | {wall:.1f} | {traj_ms / wall:,.0f} | "
-          f"{rss:.0f} | {size:.0f} | {e_final:.3f} |\n")
+    print(
+        f"| Fig. 3(d): {n} x 80 ms, 10 us samples | {wall:.1f} | {traj_ms / wall:,.0f} | "
+        f"{rss:.0f} | {size:.0f} | {e_final:.3f} |\n"
+    )
     engine_per_cpu_s = traj_ms / (wall * CORES)
 
     # 2. scipy DOP853 on the same equations
@@ -84,8 +86,14 @@ def main() -> None:
     t = time.process_time()
     dur = 1e-3
     for k in range(3):
-        solve_ivp(f, (0, dur), np.concatenate([n0[k], L0[k]]), method="DOP853", rtol=1e-10,
-                  atol=1e-13 * np.array([1, 1, 1] + [sy.inertia_perp * sy.omega] * 3))
+        solve_ivp(
+            f,
+            (0, dur),
+            np.concatenate([n0[k], L0[k]]),
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-13 * np.array([1, 1, 1] + [sy.inertia_perp * sy.omega] * 3),
+        )
     cpu = time.process_time() - t
     scipy_per_cpu_s = 3 * dur * 1e3 / cpu
     print("| route | traj·ms per CPU-second |")
@@ -111,8 +119,11 @@ def main() -> None:
     # 4. noise on vs off
     N = 2000
     off = kernel_time(fig3d(N, "10 ms", "0.1 ms"))
-    on = kernel_time(fig3d(N, "10 ms", "0.1 ms", environment={"pressure": "1e-3 Torr"},
-                           noise={"shot_noise": True}))
+    on = kernel_time(
+        fig3d(
+            N, "10 ms", "0.1 ms", environment={"pressure": "1e-3 Torr"}, noise={"shot_noise": True}
+        )
+    )
     print("| noise | kernel wall (s), 2000 x 10 ms |")
     print("|---|---|")
     print(f"| off | {off:.2f} |")

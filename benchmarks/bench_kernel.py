@@ -16,8 +16,6 @@ import os
 import sys
 import time
 
-import numpy as np
-
 sys.path.insert(0, os.path.dirname(__file__))
 from accuracy_vs_steps import OMEGA, energy, run, thermal_states  # noqa: E402
 
@@ -39,18 +37,25 @@ def main():
         el = time.perf_counter() - t1
         E = energy(ns, Ls, theta).mean(axis=0)
         drift = (E[-10:].mean() - E[:10].mean()) / E[:10].mean()
-        print(f"drift: N={n_drift} x 80 ms, no feedback: mean-energy change {drift:.2e} "
-              f"(target |.| < 1e-6) [{el:.1f} s]", flush=True)
+        print(
+            f"drift: N={n_drift} x 80 ms, no feedback: mean-energy change {drift:.2e} "
+            f"(target |.| < 1e-6) [{el:.1f} s]",
+            flush=True,
+        )
     if n_speed > 0:
         n0, L0 = thermal_states(n_speed, theta=theta, seed=2)
         t1 = time.perf_counter()
         ns, Ls = run(DEFAULT_METHOD, spp, n0, L0, theta, 6, 1e7, t_end, sample)
         el = time.perf_counter() - t1
         periods = n_speed * t_end * OMEGA / (2 * math.pi)
-        print(f"speed: N={n_speed} x 80 ms, xi+eta chi=1e7: {el:.1f} s wall, "
-              f"{periods / el:.3g} trajectory-periods/s ({el / periods * 1e9:.0f} ns each); "
-              f"12000 x 80 ms would take {12000 * t_end * OMEGA / (2 * math.pi) / (periods / el):.0f} s"
-              f"; final mean eps {energy(ns[:, -1], Ls[:, -1], theta).mean():.2f} K", flush=True)
+        print(
+            f"speed: N={n_speed} x 80 ms, xi+eta chi=1e7: {el:.1f} s wall, "
+            f"{periods / el:.3g} trajectory-periods/s ({el / periods * 1e9:.0f} ns each); "
+            f"12000 x 80 ms would take "
+            f"{12000 * t_end * OMEGA / (2 * math.pi) / (periods / el):.0f} s"
+            f"; final mean eps {energy(ns[:, -1], Ls[:, -1], theta).mean():.2f} K",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -178,8 +178,12 @@ def test_resolved_config_round_trips():
     data = {
         "environment": {"pressure": "1e-3 Torr", "gas": "N2"},
         "noise": {"shot_noise": True},
-        "feedback": {"signal": "py", "strength": "1e7 s/m^2", "max_modulation": 0.5,
-                     "schedule": [{"time": "1 ms", "strength": 1e8}]},
+        "feedback": {
+            "signal": "py",
+            "strength": "1e7 s/m^2",
+            "max_modulation": 0.5,
+            "schedule": [{"time": "1 ms", "strength": 1e8}],
+        },
         "initial": {"alpha": 0.1, "beta": 1.5},
     }
     cfg = parse_config(data, "t")

@@ -1,7 +1,7 @@
 """Fast geometric (splitting) integrator for ensembles of nanodumbbell rotors.
 
-State per trajectory: the unit symmetry axis ``n`` and the angular momentum ``L`` (PHYSICS.md Sec. 2,
-vector form)::
+State per trajectory: the unit symmetry axis ``n`` and the angular momentum ``L``
+(PHYSICS.md Sec. 2, vector form)::
 
     n' = (L x n) / I_x
     L' = m(t) * (n x F(n)),   F = -grad U = 2A (cos^2 th n_x, sin^2 th n_y, 0)
@@ -192,7 +192,10 @@ def _drift(nx, ny, nz, Lx, Ly, Lz, c):
             * (
                 1.0 / 120.0
                 + p2
-                * (-1.0 / 5040.0 + p2 * (1.0 / 362880.0 + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0)))
+                * (
+                    -1.0 / 5040.0
+                    + p2 * (1.0 / 362880.0 + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0))
+                )
             )
         )
         s2 = 0.5 + p2 * (
@@ -201,7 +204,10 @@ def _drift(nx, ny, nz, Lx, Ly, Lz, c):
             * (
                 1.0 / 720.0
                 + p2
-                * (-1.0 / 40320.0 + p2 * (1.0 / 3628800.0 + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0)))
+                * (
+                    -1.0 / 40320.0
+                    + p2 * (1.0 / 3628800.0 + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0))
+                )
             )
         )
     else:
@@ -298,8 +304,31 @@ def _normal_pair(st, l):
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
 def _splitting_kernel(
-    n0, L0, inv_ix, a2c2, a2s2, r2, code, chi_times, chi_values, t0, dt, sps, nsamp, a, b,
-    m_lo, m_hi, noise, ou, shot, rng, det_sigma, delay, out_n, out_L,
+    n0,
+    L0,
+    inv_ix,
+    a2c2,
+    a2s2,
+    r2,
+    code,
+    chi_times,
+    chi_values,
+    t0,
+    dt,
+    sps,
+    nsamp,
+    a,
+    b,
+    m_lo,
+    m_hi,
+    noise,
+    ou,
+    shot,
+    rng,
+    det_sigma,
+    delay,
+    out_n,
+    out_L,
 ):
     """Lane-vectorised splitting kernel (see module docstring).
 
@@ -401,9 +430,15 @@ def _splitting_kernel(
                         gx = qy * y + qz * z
                         gy = qy * x + wxi * y
                         gz = qz * x + weta * z
-                        hist[hrow, l] = inv_ix * (
-                            Lx[l] * (y * gz - z * gy) + Ly[l] * (z * gx - x * gz)
-                            + Lz[l] * (x * gy - y * gx)) + eta[l]
+                        hist[hrow, l] = (
+                            inv_ix
+                            * (
+                                Lx[l] * (y * gz - z * gy)
+                                + Ly[l] * (z * gx - x * gz)
+                                + Lz[l] * (x * gy - y * gx)
+                            )
+                            + eta[l]
+                        )
                 for sub in range(ns + 1):
                     if sub < ns:
                         c = (a[sub] + pend) * dt * inv_ix
@@ -428,12 +463,38 @@ def _splitting_kernel(
                         ox[l] = x
                         oy[l] = y
                         oz[l] = z
-                        s1 = 1.0 + p2 * (-1.0 / 6.0 + p2 * (1.0 / 120.0 + p2 * (
-                            -1.0 / 5040.0 + p2 * (1.0 / 362880.0 + p2 * (
-                                -1.0 / 39916800.0 + p2 / 6227020800.0)))))
-                        s2 = 0.5 + p2 * (-1.0 / 24.0 + p2 * (1.0 / 720.0 + p2 * (
-                            -1.0 / 40320.0 + p2 * (1.0 / 3628800.0 + p2 * (
-                                -1.0 / 479001600.0 + p2 / 87178291200.0)))))
+                        s1 = 1.0 + p2 * (
+                            -1.0 / 6.0
+                            + p2
+                            * (
+                                1.0 / 120.0
+                                + p2
+                                * (
+                                    -1.0 / 5040.0
+                                    + p2
+                                    * (
+                                        1.0 / 362880.0
+                                        + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0)
+                                    )
+                                )
+                            )
+                        )
+                        s2 = 0.5 + p2 * (
+                            -1.0 / 24.0
+                            + p2
+                            * (
+                                1.0 / 720.0
+                                + p2
+                                * (
+                                    -1.0 / 40320.0
+                                    + p2
+                                    * (
+                                        1.0 / 3628800.0
+                                        + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0)
+                                    )
+                                )
+                            )
+                        )
                         cx = uy * z - uz * y
                         cy = uz * x - ux * z
                         cz = ux * y - uy * x
@@ -444,8 +505,9 @@ def _splitting_kernel(
                     if big:
                         for l in range(W):
                             if p2a[l] >= 0.0625:
-                                nx[l], ny[l], nz[l] = _drift(ox[l], oy[l], oz[l], Lx[l], Ly[l],
-                                                             Lz[l], c)
+                                nx[l], ny[l], nz[l] = _drift(
+                                    ox[l], oy[l], oz[l], Lx[l], Ly[l], Lz[l], c
+                                )
                     if sub == ns:
                         break
                     tk = b[sub] * dt
@@ -469,8 +531,12 @@ def _splitting_kernel(
                             z = nz[l]
                             fx = a2c2 * x
                             fy = a2s2 * y
-                            sd = (w0 * hist[r0, l] + w1 * hist[r1, l] + w2 * hist[r2_, l]
-                                  + w3 * hist[r3, l])
+                            sd = (
+                                w0 * hist[r0, l]
+                                + w1 * hist[r1, l]
+                                + w2 * hist[r2_, l]
+                                + w3 * hist[r3, l]
+                            )
                             mm = 1.0 + chir2 * sd if have else 1.0
                             mm = min(max(mm, m_lo), m_hi)
                             f = tk * mm
@@ -507,8 +573,10 @@ def _splitting_kernel(
                         xx = fb * (wx * tx + wy * ty + wz * tz) * tk
                         xa[l] = xx
                         wide |= abs(xx) >= 1e-2
-                        e = 1.0 + xx * (0.5 + xx * (1.0 / 6.0 + xx * (
-                            1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0))))
+                        e = 1.0 + xx * (
+                            0.5
+                            + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0)))
+                        )
                         f = tk * s0 * e
                         f = tk * m_lo if s0 <= m_lo else f
                         f = tk * m_hi if s0 >= m_hi else f
@@ -519,8 +587,21 @@ def _splitting_kernel(
                         for l in range(W):
                             if abs(xa[l]) >= 1e-2:
                                 Lx[l], Ly[l], Lz[l] = _kick_clipped(
-                                    nx[l], ny[l], nz[l], ox[l], oy[l], oz[l], tk, a2c2, a2s2,
-                                    fb, code, m_lo, m_hi, chir2 * eta[l])
+                                    nx[l],
+                                    ny[l],
+                                    nz[l],
+                                    ox[l],
+                                    oy[l],
+                                    oz[l],
+                                    tk,
+                                    a2c2,
+                                    a2s2,
+                                    fb,
+                                    code,
+                                    m_lo,
+                                    m_hi,
+                                    chir2 * eta[l],
+                                )
                 step += 1
                 if noise != 0:
                     for l in range(W):  # scalar: log/sqrt/sin/cos of Box-Muller
@@ -546,12 +627,18 @@ def _splitting_kernel(
                             nb = x * b1 + y * b2 + z * b3
                             # dL = sigma [ar n x xi1 + ai n x xi2 - (n.xi1) Re(E x n)
                             #              - (n.xi2) Im(E x n)]       (docs/noise.md)
-                            Lx[l] += shot[0] * (ar * (y * a3 - z * a2) + ai * (y * b3 - z * b2)
-                                                - nb * shot[2] * z)
-                            Ly[l] += shot[0] * (ar * (z * a1 - x * a3) + ai * (z * b1 - x * b3)
-                                                + na * shot[1] * z)
-                            Lz[l] += shot[0] * (ar * (x * a2 - y * a1) + ai * (x * b2 - y * b1)
-                                                - na * shot[1] * y + nb * shot[2] * x)
+                            Lx[l] += shot[0] * (
+                                ar * (y * a3 - z * a2) + ai * (y * b3 - z * b2) - nb * shot[2] * z
+                            )
+                            Ly[l] += shot[0] * (
+                                ar * (z * a1 - x * a3) + ai * (z * b1 - x * b3) + na * shot[1] * z
+                            )
+                            Lz[l] += shot[0] * (
+                                ar * (x * a2 - y * a1)
+                                + ai * (x * b2 - y * b1)
+                                - na * shot[1] * y
+                                + nb * shot[2] * x
+                            )
             for l in range(W):
                 x = nx[l]
                 y = ny[l]
@@ -590,7 +677,8 @@ def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, 
         Ln = _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
         # mean modulation over the kick, from the exact unclipped flow, then clipped
         mt = ((Ln[0] - Lx) * tx + (Ln[1] - Ly) * ty + (Ln[2] - Lz) * tz) / (
-            (tx * tx + ty * ty + tz * tz) * tk + 1e-300)
+            (tx * tx + ty * ty + tz * tz) * tk + 1e-300
+        )
         mt = min(max(mt, m_lo), m_hi)
         return Lx + tx * tk * mt, Ly + ty * tk * mt, Lz + tz * tk * mt
     return _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
@@ -680,19 +768,43 @@ def _rk4_kernel(
                 fb = chi_values[j] * r2
                 k1 = _rhs(y[0], y[1], y[2], y[3], y[4], y[5], inv_ix, a2c2, a2s2, fb, code)
                 k2 = _rhs(
-                    y[0] + 0.5 * h * k1[0], y[1] + 0.5 * h * k1[1], y[2] + 0.5 * h * k1[2],
-                    y[3] + 0.5 * h * k1[3], y[4] + 0.5 * h * k1[4], y[5] + 0.5 * h * k1[5],
-                    inv_ix, a2c2, a2s2, fb, code,
+                    y[0] + 0.5 * h * k1[0],
+                    y[1] + 0.5 * h * k1[1],
+                    y[2] + 0.5 * h * k1[2],
+                    y[3] + 0.5 * h * k1[3],
+                    y[4] + 0.5 * h * k1[4],
+                    y[5] + 0.5 * h * k1[5],
+                    inv_ix,
+                    a2c2,
+                    a2s2,
+                    fb,
+                    code,
                 )
                 k3 = _rhs(
-                    y[0] + 0.5 * h * k2[0], y[1] + 0.5 * h * k2[1], y[2] + 0.5 * h * k2[2],
-                    y[3] + 0.5 * h * k2[3], y[4] + 0.5 * h * k2[4], y[5] + 0.5 * h * k2[5],
-                    inv_ix, a2c2, a2s2, fb, code,
+                    y[0] + 0.5 * h * k2[0],
+                    y[1] + 0.5 * h * k2[1],
+                    y[2] + 0.5 * h * k2[2],
+                    y[3] + 0.5 * h * k2[3],
+                    y[4] + 0.5 * h * k2[4],
+                    y[5] + 0.5 * h * k2[5],
+                    inv_ix,
+                    a2c2,
+                    a2s2,
+                    fb,
+                    code,
                 )
                 k4 = _rhs(
-                    y[0] + h * k3[0], y[1] + h * k3[1], y[2] + h * k3[2],
-                    y[3] + h * k3[3], y[4] + h * k3[4], y[5] + h * k3[5],
-                    inv_ix, a2c2, a2s2, fb, code,
+                    y[0] + h * k3[0],
+                    y[1] + h * k3[1],
+                    y[2] + h * k3[2],
+                    y[3] + h * k3[3],
+                    y[4] + h * k3[4],
+                    y[5] + h * k3[5],
+                    inv_ix,
+                    a2c2,
+                    a2s2,
+                    fb,
+                    code,
                 )
                 for c in range(6):
                     y[c] += h / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c])
@@ -791,23 +903,42 @@ def integrate_ensemble(
     if N == 0:
         return out_n, out_L
     args = (
-        n0, L0, 1.0 / inertia_perp, 2.0 * depth * c2, 2.0 * depth * s2,
-        float(feedback_length) ** 2, signal_code, chi_times, chi_values, float(t0), float(dt),
-        steps_per_sample, n_samples,
+        n0,
+        L0,
+        1.0 / inertia_perp,
+        2.0 * depth * c2,
+        2.0 * depth * s2,
+        float(feedback_length) ** 2,
+        signal_code,
+        chi_times,
+        chi_values,
+        float(t0),
+        float(dt),
+        steps_per_sample,
+        n_samples,
     )
     m_lo, m_hi = (float(v) for v in modulation_bounds)
     if not (0.0 <= m_lo <= 1.0 <= m_hi):
-        raise ValueError(f"modulation_bounds must satisfy 0 <= min <= 1 <= max, got {modulation_bounds}")
+        raise ValueError(
+            f"modulation_bounds must satisfy 0 <= min <= 1 <= max, got {modulation_bounds}"
+        )
     g_perp, g_par = (float(v) for v in gas_damping)
     if g_perp < 0 or g_par < 0 or gas_kT < 0:
         raise ValueError("gas damping rates and gas_kT must be >= 0")
     ou = np.ones(4)
     if g_perp > 0 or g_par > 0:
         e_perp, e_par = math.exp(-g_perp * dt), math.exp(-g_par * dt)
-        ou = np.array([e_perp, math.sqrt(inertia_perp * gas_kT * -math.expm1(-2 * g_perp * dt)),
-                       e_par, math.sqrt(inertia_axial * gas_kT * -math.expm1(-2 * g_par * dt))])
-    shot = np.array([float(shot_noise[0]) * math.sqrt(dt), float(shot_noise[1]),
-                     float(shot_noise[2])])
+        ou = np.array(
+            [
+                e_perp,
+                math.sqrt(inertia_perp * gas_kT * -math.expm1(-2 * g_perp * dt)),
+                e_par,
+                math.sqrt(inertia_axial * gas_kT * -math.expm1(-2 * g_par * dt)),
+            ]
+        )
+    shot = np.array(
+        [float(shot_noise[0]) * math.sqrt(dt), float(shot_noise[1]), float(shot_noise[2])]
+    )
     noise = int(ou[0] < 1.0 or shot[0] > 0.0)
     if detection_noise < 0 or delay < 0:
         raise ValueError("detection_noise and delay must be >= 0")
@@ -819,7 +950,8 @@ def integrate_ensemble(
             raise ValueError(
                 f"feedback delay {delay:.3g} s is shorter than {need:.2f} integration steps "
                 f"({need * dt:.3g} s), the least the delayed-signal interpolation supports; "
-                "use 0 or a longer delay")
+                "use 0 or a longer delay"
+            )
     if noise or det_sigma > 0:
         if method == "rk4":
             raise ValueError("noise needs a splitting method")
@@ -831,6 +963,19 @@ def integrate_ensemble(
         _rk4_kernel(*args, out_n, out_L)
     else:
         a, b = method_coefficients(method)
-        _splitting_kernel(*args, a, b, m_lo, m_hi, noise, ou, shot, rng_state, det_sigma,
-                          delay_steps, out_n, out_L)
+        _splitting_kernel(
+            *args,
+            a,
+            b,
+            m_lo,
+            m_hi,
+            noise,
+            ou,
+            shot,
+            rng_state,
+            det_sigma,
+            delay_steps,
+            out_n,
+            out_L,
+        )
     return out_n, out_L
