@@ -12,7 +12,6 @@ import sys
 import time
 
 import numpy as np
-from scipy import constants as sc
 from scipy.integrate import solve_ivp
 
 from nanorotor.integrators.splitting import choose_step, integrate_ensemble
@@ -24,29 +23,13 @@ CODES = {"none": 0, "py": 1, "pz": 2, "py+pz": 3, "xi": 4, "eta": 5, "xi+eta": 6
 
 
 def thermal_states(N, T=300.0, theta=0.0, seed=0):
-    """Thermal (n, L): n by rejection from exp(-(U-Umin)/kT) on the sphere, rates Gaussian."""
-    rng = np.random.default_rng(seed)
-    kT = sc.k * T
-    c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
-    out = []
-    while len(out) < N:
-        v = rng.normal(size=(4 * N + 16, 3))
-        v /= np.linalg.norm(v, axis=1)[:, None]
-        w = A * ((c2 - s2) * v[:, 1] ** 2 + c2 * v[:, 2] ** 2)  # U - Umin
-        keep = rng.random(len(v)) < np.exp(-w / kT)
-        out.extend(v[keep])
-    n = np.array(out[:N])
-    # orthonormal basis of the plane perpendicular to n, random orientation in it
-    a = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    e1 = np.cross(n, a)
-    e1 /= np.linalg.norm(e1, axis=1)[:, None]
-    e2 = np.cross(n, e1)
-    w1 = rng.normal(size=N) * math.sqrt(kT / IX)
-    w2 = rng.normal(size=N) * math.sqrt(kT / IX)
-    w3 = rng.normal(size=N) * math.sqrt(kT / IZ)
-    omega_perp = w1[:, None] * e1 + w2[:, None] * e2
-    L = IX * np.cross(n, omega_perp) + IZ * w3[:, None] * n
-    return n, L
+    """Thermal (n, L) from nanorotor.thermal (Sec. IV A sampling)."""
+    from nanorotor.system import System
+    from nanorotor.thermal import thermal_states as sample
+    from nanorotor.trap import Trap
+
+    s = System(trap=Trap(angular_frequency=OMEGA, ellipticity=theta), temperature=T)
+    return sample(s, range(N), seed).to_vector(s)
 
 
 def scipy_reference(n0, L0, t_eval, theta, codes, chis):

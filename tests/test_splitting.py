@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy import constants as sc
 from scipy.integrate import solve_ivp
 
 from nanorotor.integrators.splitting import (
@@ -15,6 +14,9 @@ from nanorotor.integrators.splitting import (
     integrate_ensemble,
 )
 from nanorotor.state import energy_vector
+from nanorotor.system import System
+from nanorotor.thermal import thermal_states as sample_thermal
+from nanorotor.trap import Trap
 
 IX, IZ, OMEGA, R = 1.041e-31, 2.974e-32, 2.19e6, 85e-9
 A = 0.5 * IX * OMEGA**2
@@ -22,24 +24,9 @@ TH_ELL = 4 * math.pi / 32
 
 
 def thermal_states(N, T=300.0, theta=0.0, seed=0):
-    rng = np.random.default_rng(seed)
-    kT = sc.k * T
-    c2, s2 = math.cos(theta) ** 2, math.sin(theta) ** 2
-    out = []
-    while len(out) < N:
-        v = rng.normal(size=(4 * N + 16, 3))
-        v /= np.linalg.norm(v, axis=1)[:, None]
-        w = A * ((c2 - s2) * v[:, 1] ** 2 + c2 * v[:, 2] ** 2)
-        out.extend(v[rng.random(len(v)) < np.exp(-w / kT)])
-    n = np.array(out[:N])
-    a = np.where(np.abs(n[:, [0]]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    e1 = np.cross(n, a)
-    e1 /= np.linalg.norm(e1, axis=1)[:, None]
-    e2 = np.cross(n, e1)
-    w1, w2 = rng.normal(size=(2, N)) * math.sqrt(kT / IX)
-    w3 = rng.normal(size=N) * math.sqrt(kT / IZ)
-    L = IX * np.cross(n, w1[:, None] * e1 + w2[:, None] * e2) + IZ * w3[:, None] * n
-    return n, L
+    """Thermal (n, L) from nanorotor.thermal (tested on its own in test_thermal.py)."""
+    s = System(trap=Trap(angular_frequency=OMEGA, ellipticity=theta), temperature=T)
+    return sample_thermal(s, range(N), seed).to_vector(s)
 
 
 def reference(n0, L0, t_eval, theta, codes, chis):
@@ -115,14 +102,18 @@ def test_invariants_and_sample0():
     )
 
 
-@pytest.mark.parametrize("method,order", [("strang", 2), ("bm4", 4), ("kl6", 6), ("kl8", 8)])
-def test_convergence_order(method, order):
+@pytest.mark.parametrize(
+    "method,order,spp", [("strang", 2, 64), ("bm4", 4, 32), ("kl6", 6, 16), ("kl8", 8, 16)]
+)
+def test_convergence_order(method, order, spp):
+    """Halving the step divides the error by 2^order (in the asymptotic regime: spp chosen
+    per method so that the error is neither pre-asymptotic nor at rounding level)."""
     n0, L0 = thermal_states(1, theta=TH_ELL, seed=2)
     t = np.array([0.0, 1e-4])
     rn, rL = reference(n0, L0, t, TH_ELL, [6], [1e9])
     errs = []
-    for spp in (16, 32):
-        ns, Ls = run(n0, L0, TH_ELL, 6, 1e9, 1e-4, 1e-4, spp=spp, method=method)
+    for k in (spp, 2 * spp):
+        ns, Ls = run(n0, L0, TH_ELL, 6, 1e9, 1e-4, 1e-4, spp=k, method=method)
         errs.append(np.max(np.abs(ns[0, -1] - rn[0, -1])))
     observed = math.log2(errs[0] / errs[1])
     assert observed > order - 0.7, (errs, observed)
@@ -201,14 +192,49 @@ def test_resume_with_t0_and_schedule():
 
 
 def test_clipped_feedback_matches_scipy():
-    """chi so large that m = max(0, .) clips often: still agrees with the reference."""
-    n0, L0 = thermal_states(1, seed=4)
-    t = np.array([0.0, 2e-5])
-    rn, rL = reference(n0, L0, t, 0.0, [6], [1e10])
-    ns, Ls = run(n0, L0, 0.0, 6, 1e10, 2e-5, 2e-5, spp=64)
+    """A single normal mode (A+ = 0.1 rad, A- = 0: no net cooling by Eq. 23) with signal xi and
+    chi = 3e10 s/m^2: the modulation swings from ~1.6 down to ~0.03 every period (the dynamics
+    keep it just above the clip at 0: as m -> 0 the torque vanishes). The kicks, exact for this
+    strongly modulated flow, agree with DOP853; tolerance 1e-6 at 64 steps per period over
+    7 periods."""
+    from nanorotor.reproduce.checks import _states_from_modes
+
+    s = System(trap=Trap(angular_frequency=OMEGA))
+    n0, L0 = _states_from_modes(s, 3e5, np.array([0.1]), np.array([0.0]), np.zeros(1), np.zeros(1))
+    chi = 3e10
+    t = np.linspace(0.0, 2e-5, 201)
+    rn, rL = reference(n0, L0, t, 0.0, [4], [chi])
+    ns, Ls = run(n0, L0, 0.0, 4, chi, 2e-5, 1e-7, spp=64)
     nd = np.cross(Ls[0], ns[0]) / IX
-    assert np.min(1 + 1e10 * R**2 * (ns[0, :, 1] * nd[:, 1] + ns[0, :, 2] * nd[:, 2])) < 1.0
-    assert abs(eps(ns[0, -1], Ls[0, -1], 0.0) / eps(rn[0, -1], rL[0, -1], 0.0) - 1) < 1e-4
+    m = 1 + chi * R**2 * ns[0, :, 1] * nd[:, 1]
+    assert m.min() < 0.1 and m.max() > 1.4  # strongly modulated, next to the clip
+    assert abs(eps(ns[0, -1], Ls[0, -1], 0.0) / eps(rn[0, -1], rL[0, -1], 0.0) - 1) < 1e-6
+
+
+def test_modulation_limit_is_applied():
+    """max_modulation = 0.5 clips m to [0.5, 1.5] for the same strongly modulated state: the
+    requested modulation leaves that band for a good part of each period, and the kernel agrees
+    with an independent fixed-step RK4 (reference_sde at 2000 steps per period, no noise,
+    np.clip in the right-hand side); tolerance 1e-4 (RK4 loses order at the clip's kinks)."""
+    from nanorotor.feedback import Feedback
+    from nanorotor.integrators.fast import integrate_vector
+    from nanorotor.integrators.reference_sde import integrate_reference_sde
+    from nanorotor.reproduce.checks import _states_from_modes
+    from nanorotor.state import energy_vector
+
+    s = System(
+        trap=Trap(angular_frequency=OMEGA), feedback=Feedback("xi", 3e10, max_modulation=0.5)
+    )
+    n0, L0 = _states_from_modes(s, 3e5, np.array([0.1]), np.array([0.0]), np.zeros(1), np.zeros(1))
+    t = np.linspace(0.0, 2e-5, 201)
+    nf, Lf = integrate_vector(s, n0, L0, t, steps_per_period=64)
+    nr, Lr = integrate_reference_sde(s, n0, L0, t, seed=0, indices=[0], steps_per_period=2000)
+    nd = np.cross(Lf[0], nf[0]) / IX
+    m = 1 + 3e10 * R**2 * nf[0, :, 1] * nd[:, 1]
+    assert np.mean((m < 0.5) | (m > 1.5)) > 0.2
+    ef = energy_vector(nf[0, -1], Lf[0, -1], s.inertia_perp, s.depth, 0.0)
+    er = energy_vector(nr[0, -1], Lr[0, -1], s.inertia_perp, s.depth, 0.0)
+    assert abs(ef / er - 1) < 1e-4
 
 
 def test_rejects_bad_input():

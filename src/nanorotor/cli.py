@@ -40,50 +40,10 @@ def _bad(message: str) -> None:
     raise typer.Exit(code=2)
 
 
-class _Progress:
-    """A rich progress bar: trajectories done, trajectory-ms per second, ETA."""
+def _Progress(total: int, duration_ms: float, quiet: bool):
+    from .progress import TrajectoryProgress
 
-    def __init__(self, total: int, duration_ms: float, quiet: bool) -> None:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self.duration_ms = duration_ms
-        self.enabled = not quiet and err.is_terminal
-        self.start = time.perf_counter()
-        self.first: int | None = None
-        self.bar = Progress(
-            TextColumn("[bold]trajectories"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]}"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=err,
-            disable=not self.enabled,
-        )
-        self.task = self.bar.add_task("run", total=total, rate="")
-
-    def __enter__(self):
-        self.bar.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        self.bar.__exit__(*exc)
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.first is None:
-            self.first = done
-            self.start = time.perf_counter()
-        elapsed = time.perf_counter() - self.start
-        rate = (done - self.first) * self.duration_ms / elapsed if elapsed > 0 else 0.0
-        self.bar.update(self.task, completed=done, rate=f"{rate:,.0f} traj·ms/s" if rate else "")
+    return TrajectoryProgress(err, total, duration_ms, quiet)
 
 
 @app.command()

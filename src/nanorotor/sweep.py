@@ -845,43 +845,6 @@ def _execute(
 # ---------------------------------------------------------------------------------------------
 
 
-class _SweepProgress:
-    """A rich progress bar over the whole sweep (stderr; off when quiet or not a terminal)."""
-
-    def __init__(self, console, total: int, n_points: int, quiet: bool) -> None:
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self.enabled = not quiet and console.is_terminal
-        self.bar = Progress(
-            TextColumn(f"[bold]sweep ({n_points} points) trajectories"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=console,
-            disable=not self.enabled,
-        )
-        self.task = self.bar.add_task("sweep", total=total)
-
-    def __enter__(self):
-        self.bar.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        self.bar.__exit__(*exc)
-
-    def __call__(self, done: int, total: int) -> None:
-        self.bar.update(self.task, completed=done, total=total)
-
-
 def sweep_command(
     config_path: Annotated[
         Path,
@@ -937,7 +900,11 @@ def sweep_command(
     t0 = time.perf_counter()
     total = len(plan.points) * plan.base.run.trajectories
     try:
-        with _SweepProgress(err, total, len(plan.points), quiet) as prog:
+        from .progress import TrajectoryProgress
+
+        duration_ms = plan.base.run.duration * 1e3
+        label = f"sweep ({len(plan.points)} points) trajectories"
+        with TrajectoryProgress(err, total, duration_ms, quiet, label) as prog:
             run_sweep(
                 config_path,
                 None,
