@@ -215,7 +215,10 @@ def test_modulation_limit_is_applied():
     """max_modulation = 0.5 clips m to [0.5, 1.5] for the same strongly modulated state: the
     requested modulation leaves that band for a good part of each period, and the kernel agrees
     with an independent fixed-step RK4 (reference_sde at 2000 steps per period, no noise,
-    np.clip in the right-hand side); tolerance 1e-4 (RK4 loses order at the clip's kinks)."""
+    np.clip in the right-hand side); tolerance 1e-4 at 64 steps per period. A kick that starts
+    inside the band and crosses a bound is not split at the crossing, so clipped runs converge
+    at first order in the crossings: at the default 16 steps per period the error here is
+    1.5e-3 (documented in docs/integrator.md)."""
     from nanorotor.feedback import Feedback
     from nanorotor.integrators.fast import integrate_vector
     from nanorotor.integrators.reference_sde import integrate_reference_sde
