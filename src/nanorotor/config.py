@@ -121,6 +121,17 @@ class FeedbackConfig(_Section):
     max_modulation: float | None = Field(default=None, ge=0)
     detection_noise: NoisePSD = Field(default=0.0, ge=0)
     delay: Time = Field(default=0.0, ge=0)
+    detector: Literal["ideal", "pbs45", "split"] = "ideal"
+
+    @model_validator(mode="after")
+    def _detector_signal(self) -> FeedbackConfig:
+        need = {"pbs45": "py", "split": "pz"}.get(self.detector)
+        if need is not None and self.signal not in (need, "none"):
+            raise ValueError(
+                f"detector = {self.detector!r} measures {need}: use signal = {need!r} "
+                f"(got {self.signal!r})"
+            )
+        return self
 
     @model_validator(mode="after")
     def _increasing(self) -> FeedbackConfig:
@@ -137,6 +148,7 @@ class FeedbackConfig(_Section):
             self.max_modulation,
             self.detection_noise,
             self.delay,
+            self.detector,
         )
 
 
@@ -216,6 +228,14 @@ class Config(_Section):
     output: OutputConfig = Field(default_factory=OutputConfig)
 
     @model_validator(mode="after")
+    def _detector_needs_linear(self) -> Config:
+        if self.feedback.detector != "ideal" and self.trap.ellipticity != 0:
+            raise ValueError(
+                "feedback.detector is implemented for linear polarisation (trap.ellipticity = 0)"
+            )
+        return self
+
+    @model_validator(mode="after")
     def _lab_feedback_needs_fast(self) -> Config:
         fb = self.feedback
         if self.run.method == "reference" and (fb.delay > 0 or fb.detection_noise > 0):
@@ -244,10 +264,23 @@ class Config(_Section):
     def system(self) -> System:
         """The physical system this config describes."""
         env = self.environment
+        particle, trap, feedback = self.particle.build(), self.trap.build(), self.feedback.build()
+        if feedback.detector != "ideal":
+            from dataclasses import replace
+
+            from .detection import axial_offset_force_balance, detector_quadratic_form
+
+            form = detector_quadratic_form(
+                feedback.detector,
+                particle=particle,
+                trap=trap,
+                offset=axial_offset_force_balance(particle, trap),
+            )
+            feedback = replace(feedback, detector_form=form)
         return System(
-            self.particle.build(),
-            self.trap.build(),
-            self.feedback.build(),
+            particle,
+            trap,
+            feedback,
             env.temperature,
             Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise),
         )

@@ -519,3 +519,62 @@ def dipole_from_signals(
     py = (np.asarray(p45) - calibration["p45_0"]) / calibration["p45_per_py"]
     pz = (np.asarray(px) - calibration["px_0"]) / calibration["px_per_pz"]
     return py, pz
+
+
+# ------------------------------------------------------------------------ feedback on detectors
+DETECTORS = {"pbs45": ("p45", 1), "split": ("px", 2)}  # name -> (signal key, component of v)
+
+
+def detector_quadratic_form(
+    detector: str,
+    *,
+    particle: Particle,
+    trap: Trap,
+    offset: float = 0.0,
+    radiation_reaction: bool = True,
+    n_theta: int = 64,
+    n_phi: int = 32,
+) -> tuple[float, ...]:
+    """The calibrated detector output as an exact function of the axis n, for feedback.
+
+    With linear polarisation the induced dipole is p = c1 x + c2 v, v = n_x n, with
+    c1 = E alpha_x and c2 = E (alpha_z - alpha_x) (E: the complex field at the particle), so the
+    detector power (homodyne plus scattered, ``signals_from_dipole``) is exactly
+    P = P0 + a.v + v^T B v. The measured signal is calibrated on its small-angle slope:
+    q = (P(v) - P(v0)) / (dP/dv_k at v0), v0 = (1, 0, 0), with k = y for the 45-degree PBS
+    (q -> p_y = n_x n_y) and k = z for the split detector (q -> p_z = n_x n_z).
+
+    Returns (a_x, a_y, a_z, B_xx, B_xy, B_xz, B_yy, B_yz, B_zz, c, 1/slope) with
+    q = (a.v + v^T B v - c) / slope.
+    """
+    if detector not in DETECTORS:
+        raise ValueError(f"detector must be one of {', '.join(DETECTORS)}; got {detector!r}")
+    if trap.ellipticity != 0.0:
+        raise ValueError("detector-based feedback is implemented for linear polarisation only")
+    key, comp = DETECTORS[detector]
+    kern = detector_kernels(trap, offset=offset, n_theta=n_theta, n_phi=n_phi)
+    a_x, a_z = effective_polarizability(particle, trap.wavelength, radiation_reaction)
+    E = complex(incident_field_on_axis(offset, trap))
+    c1, c2 = E * a_x, E * (a_z - a_x)
+    h, M = kern.h[key], kern.M[key]
+    a = np.array(
+        [
+            np.real(c2 * h[j] + np.conj(c1) * c2 * M[0, j] + np.conj(c2) * c1 * M[j, 0])
+            for j in range(3)
+        ]
+    )
+    B = np.real(abs(c2) ** 2 * 0.5 * (M + M.T))
+    v0 = np.array([1.0, 0.0, 0.0])
+    slope = a[comp] + 2.0 * (B @ v0)[comp]
+    c = float(a @ v0 + v0 @ B @ v0)
+    return (*a, B[0, 0], B[0, 1], B[0, 2], B[1, 1], B[1, 2], B[2, 2], c, 1.0 / slope)
+
+
+def detector_signal(n: np.ndarray, form: tuple[float, ...]) -> np.ndarray:
+    """The calibrated detector signal q(n) of :func:`detector_quadratic_form`."""
+    n = np.asarray(n, dtype=float)
+    a = np.array(form[:3])
+    bxx, bxy, bxz, byy, byz, bzz, c, inv = form[3:]
+    B = np.array([[bxx, bxy, bxz], [bxy, byy, byz], [bxz, byz, bzz]])
+    v = n[..., :1] * n
+    return (v @ a + np.einsum("...i,ij,...j->...", v, B, v) - c) * inv

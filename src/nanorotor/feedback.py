@@ -42,6 +42,23 @@ __all__ = [
 SIGNALS: tuple[str, ...] = ("none", "py", "pz", "py+pz", "xi", "eta", "xi+eta")
 #: integer codes used by compiled kernels (index into SIGNALS)
 SIGNAL_CODES: dict[str, int] = {name: i for i, name in enumerate(SIGNALS)}
+DETECTOR_CODE = 7  #: kernel code of a detector-based signal (quadratic form in v = n_x n)
+
+
+def detector_product(n: np.ndarray, ndot: np.ndarray, form: tuple[float, ...]) -> np.ndarray:
+    """q q' (1/s) for a detector signal q = (a.v + v^T B v - c)/slope, v = n_x n
+    (detection.detector_quadratic_form): grad q = (n_x u + e_x (n.u))/slope, u = a + 2 B v."""
+    n = np.asarray(n, dtype=float)
+    ndot = np.asarray(ndot, dtype=float)
+    a = np.array(form[:3])
+    bxx, bxy, bxz, byy, byz, bzz, c, inv = form[3:]
+    B = np.array([[bxx, bxy, bxz], [bxy, byy, byz], [bxz, byz, bzz]])
+    v = n[..., :1] * n
+    q = (v @ a + np.einsum("...i,ij,...j->...", v, B, v) - c) * inv
+    u = a + 2.0 * v @ B
+    grad = n[..., :1] * u
+    grad[..., 0] += np.sum(n * u, axis=-1)
+    return q * np.sum(grad * ndot, axis=-1) * inv
 
 
 def signal_product(n: np.ndarray, ndot: np.ndarray, signal: str) -> np.ndarray:
@@ -88,6 +105,10 @@ class Feedback:
     detection_noise: float = 0.0
     #: the modulation uses the signal measured this long before (s)
     delay: float = 0.0
+    #: "ideal" (q from the orientation) or a detector: "pbs45" (signal py), "split" (pz)
+    detector: str = "ideal"
+    #: the detector's calibrated response (detection.detector_quadratic_form); set by System
+    detector_form: tuple[float, ...] | None = None
 
     def clip_bounds(self) -> tuple[float, float]:
         """(m_min, m_max) of the clipped modulation."""
@@ -96,6 +117,17 @@ class Feedback:
         return max(0.0, 1.0 - self.max_modulation), 1.0 + self.max_modulation
 
     def __post_init__(self) -> None:
+        allowed = {"ideal": None, "pbs45": "py", "split": "pz"}
+        if self.detector not in allowed:
+            raise ValueError(
+                f"feedback detector must be one of {', '.join(allowed)}; got {self.detector!r}"
+            )
+        need = allowed[self.detector]
+        if need is not None and self.signal not in (need, "none"):
+            raise ValueError(
+                f"feedback detector {self.detector!r} measures {need}; "
+                f"use signal = {need!r} (got {self.signal!r})"
+            )
         for name in ("detection_noise", "delay"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -118,6 +150,12 @@ class Feedback:
         for _, s in self.schedule:
             if not (math.isfinite(s) and s >= 0):
                 raise ValueError(f"feedback schedule strengths must be >= 0, got {s!r}")
+
+    def product(self, n: np.ndarray, ndot: np.ndarray) -> np.ndarray:
+        """The measured q q' (1/s) of this feedback: ideal signal or calibrated detector."""
+        if self.detector_form is not None:
+            return detector_product(n, ndot, self.detector_form)
+        return signal_product(n, ndot, self.signal)
 
     @property
     def active(self) -> bool:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .feedback import modulation, signal_product
+from .feedback import modulation
 from .models.vector import axis_rate
 from .state import angles_from_axis, dipole_components, energy_vector, tip_coordinates
 from .system import System
@@ -63,7 +63,7 @@ def observables(
     out["omega3"] = np.sum(L[:, 0] * n[:, 0], axis=-1) / system.inertia_axial
     fb = system.feedback
     if fb.active:
-        qq = signal_product(n, axis_rate(n, L, system.inertia_perp), fb.signal)
+        qq = fb.product(n, axis_rate(n, L, system.inertia_perp))
         chi = fb.strength_at(times)[None, :]
         out["clip_count"] = np.sum(modulation(qq, chi, system.feedback_length) < 0, axis=1)
     else:

@@ -115,6 +115,7 @@ def integrate_vector(
         modulation_bounds=fb.clip_bounds(),
         detection_noise=fb.detection_noise if fb.active else 0.0,
         delay=fb.delay if fb.active else 0.0,
+        detector_form=fb.detector_form if fb.active else None,
         rng_state=rng_state,
         **(noise_parameters(system) if system.environment.active else {}),
     )

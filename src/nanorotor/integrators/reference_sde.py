@@ -20,7 +20,7 @@ import math
 import numpy as np
 from scipy import constants as sc
 
-from ..feedback import modulation, signal_product
+from ..feedback import modulation
 from ..system import System
 
 __all__ = ["integrate_reference_sde", "STREAM_NOISE", "shot_noise_generators"]
@@ -64,7 +64,7 @@ def _drift(system: System, n, L, t, gammas):
     torque = np.cross(n, F)
     fb = system.feedback
     if fb.active:
-        qq = signal_product(n, nd, fb.signal)
+        qq = fb.product(n, nd)
         lo, hi = fb.clip_bounds()
         m = np.clip(modulation(qq, float(fb.strength_at(t)), system.feedback_length), lo, hi)
         torque = torque * m[:, None]

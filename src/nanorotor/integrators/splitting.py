@@ -268,6 +268,44 @@ def _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code):
     return Lx + tx * f, Ly + ty * f, Lz + tz * f
 
 
+@njit(cache=True, fastmath=_FM, inline="always")
+def _g_ideal(x, y, z, wpy, wpz, wxi, weta):
+    """g(n) with q q' = g . n' for the ideal signals of nanorotor.feedback (weights 0 or 1)."""
+    qy = wpy * x * y
+    qz = wpz * x * z
+    return qy * y + qz * z, qy * x + wxi * y, qz * x + weta * z
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _g_detector(x, y, z, det):
+    """g = q grad q for the calibrated detector signal q = (a.v + v^T B v - c)/slope, v = n_x n
+    (det = (a, B_xx, B_xy, B_xz, B_yy, B_yz, B_zz, c, 1/slope)): grad q = (n_x u + e_x (n.u))
+    / slope with u = a + 2 B v."""
+    vx = x * x
+    vy = x * y
+    vz = x * z
+    bvx = det[3] * vx + det[4] * vy + det[5] * vz
+    bvy = det[4] * vx + det[6] * vy + det[7] * vz
+    bvz = det[5] * vx + det[7] * vy + det[8] * vz
+    q = (det[0] * vx + det[1] * vy + det[2] * vz + vx * bvx + vy * bvy + vz * bvz - det[9]) * det[
+        10
+    ]
+    ux = det[0] + 2.0 * bvx
+    uy = det[1] + 2.0 * bvy
+    uz = det[2] + 2.0 * bvz
+    nu = x * ux + y * uy + z * uz
+    qi = q * det[10]
+    return qi * (x * ux + nu), qi * x * uy, qi * x * uz
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _gvec(x, y, z, wpy, wpz, wxi, weta, det):
+    """g(n) of the ideal signal, or of the detector signal when det[10] != 0 (scalar paths)."""
+    if det[10] != 0.0:
+        return _g_detector(x, y, z, det)
+    return _g_ideal(x, y, z, wpy, wpz, wxi, weta)
+
+
 _LANES = 32  # trajectories per block: two AVX-512 registers of doubles per quantity
 _FMV = {"contract", "nsz", "arcp"}  # no reassociation: lane results do not depend on neighbours
 
@@ -327,6 +365,7 @@ def _splitting_kernel(
     rng,
     det_sigma,
     delay,
+    det,
     out_n,
     out_L,
 ):
@@ -362,6 +401,7 @@ def _splitting_kernel(
     use_shot = shot[0] > 0.0
     use_det = det_sigma > 0.0
     use_delay = delay > 0.0
+    use_detq = det[10] != 0.0
     sync = noise != 0 or use_det or use_delay  # state needed at every step start
     nhist = int(delay) + 8 if use_delay else 1
     # time offsets (in steps) of the kicks within a step: cumulative drift coefficients
@@ -384,6 +424,9 @@ def _splitting_kernel(
         oz = np.empty(W)
         p2a = np.empty(W)
         xa = np.empty(W)
+        gxa = np.empty(W)
+        gya = np.empty(W)
+        gza = np.empty(W)
         st = np.empty((W, 4), dtype=np.uint64)
         eta = np.zeros(W)  # detection noise of the current step, times chi R^2 / I_x units
         hist = np.zeros((nhist, W))  # measured q q' at step starts (delay)
@@ -425,11 +468,7 @@ def _splitting_kernel(
                         x = nx[l]
                         y = ny[l]
                         z = nz[l]
-                        qy = wpy * x * y
-                        qz = wpz * x * z
-                        gx = qy * y + qz * z
-                        gy = qy * x + wxi * y
-                        gz = qz * x + weta * z
+                        gx, gy, gz = _gvec(x, y, z, wpy, wpz, wxi, weta, det)
                         hist[hrow, l] = (
                             inv_ix
                             * (
@@ -545,6 +584,15 @@ def _splitting_kernel(
                             Lz[l] += (x * fy - y * fx) * f
                         continue
                     # ---- kick: exact flow of L' = m tau(n), m = clip(1 + c.L) in [m_lo, m_hi]
+                    # g(n) first, in its own loop, so that both forms vectorise
+                    if use_detq:
+                        for l in range(W):
+                            gxa[l], gya[l], gza[l] = _g_detector(nx[l], ny[l], nz[l], det)
+                    else:
+                        for l in range(W):
+                            gxa[l], gya[l], gza[l] = _g_ideal(
+                                nx[l], ny[l], nz[l], wpy, wpz, wxi, weta
+                            )
                     wide = False
                     for l in range(W):
                         x = nx[l]
@@ -555,11 +603,9 @@ def _splitting_kernel(
                         tx = -z * fy
                         ty = z * fx
                         tz = x * fy - y * fx
-                        qy = wpy * x * y
-                        qz = wpz * x * z
-                        gx = qy * y + qz * z
-                        gy = qy * x + wxi * y
-                        gz = qz * x + weta * z
+                        gx = gxa[l]
+                        gy = gya[l]
+                        gz = gza[l]
                         wx = y * gz - z * gy
                         wy = z * gx - x * gz
                         wz = x * gy - y * gx
@@ -601,6 +647,7 @@ def _splitting_kernel(
                                     m_lo,
                                     m_hi,
                                     chir2 * eta[l],
+                                    det,
                                 )
                 step += 1
                 if noise != 0:
@@ -661,13 +708,15 @@ def _splitting_kernel(
 
 
 @njit(cache=True, fastmath=_FM)
-def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift):
+def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det):
     """The exact kick (:func:`_kick`) with m clipped to [m_lo, m_hi] (scalar, rare cases).
 
     ``shift`` (detection noise times chi R^2) is added to s = 1 + c.L; it is constant over
     the kick, so s = s0 exp(k t) still holds and the flow stays exact."""
-    if shift != 0.0:
-        return _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift)
+    if shift != 0.0 or det[10] != 0.0:
+        return _kick_shifted(
+            nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det
+        )
     fx = a2c2 * nx
     fy = a2s2 * ny
     tx = -nz * fy
@@ -685,7 +734,7 @@ def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, 
 
 
 @njit(cache=True, fastmath=_FM)
-def _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift):
+def _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det):
     """Exact kick with s = 1 + shift + c.L, clipped to [m_lo, m_hi] (scalar, rare cases)."""
     fx = a2c2 * nx
     fy = a2s2 * ny
@@ -696,11 +745,7 @@ def _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, 
     wpz = 1.0 if (code == 2 or code == 3) else 0.0
     wxi = 1.0 if (code == 4 or code == 6) else 0.0
     weta = 1.0 if (code == 5 or code == 6) else 0.0
-    qy = wpy * nx * ny
-    qz = wpz * nx * nz
-    gx = qy * ny + qz * nz
-    gy = qy * nx + wxi * ny
-    gz = qz * nx + weta * nz
+    gx, gy, gz = _gvec(nx, ny, nz, wpy, wpz, wxi, weta, det)
     wx = ny * gz - nz * gy
     wy = nz * gx - nx * gz
     wz = nx * gy - ny * gx
@@ -844,6 +889,7 @@ def integrate_ensemble(
     rng_state: np.ndarray | None = None,
     detection_noise: float = 0.0,
     delay: float = 0.0,
+    detector_form: tuple[float, ...] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Integrate N rotors; returns (n, L) samples, each (N, n_samples, 3).
 
@@ -863,6 +909,8 @@ def integrate_ensemble(
     ``detection_noise``: one-sided PSD (s^-2/Hz) of white noise on the measured q q' (held
     for a step, variance PSD / (2 dt)); ``delay`` (s): the modulation uses the signal measured
     that long before (0, or at least ``min_delay_steps`` steps).
+    ``detector_form`` (detection.detector_quadratic_form) replaces the ideal signal by the
+    calibrated detector output (signal_code must then be 1 or 2).
     """
     n0 = np.ascontiguousarray(n0, dtype=np.float64)
     L0 = np.ascontiguousarray(L0, dtype=np.float64)
@@ -940,6 +988,13 @@ def integrate_ensemble(
         [float(shot_noise[0]) * math.sqrt(dt), float(shot_noise[1]), float(shot_noise[2])]
     )
     noise = int(ou[0] < 1.0 or shot[0] > 0.0)
+    det = np.zeros(11)
+    if detector_form is not None:
+        if method == "rk4":
+            raise ValueError("detector-based feedback needs a splitting method")
+        det = np.asarray(detector_form, dtype=np.float64)
+        if det.shape != (11,) or det[10] == 0.0:
+            raise ValueError("detector_form must be the 11 numbers of detector_quadratic_form")
     if detection_noise < 0 or delay < 0:
         raise ValueError("detection_noise and delay must be >= 0")
     det_sigma = math.sqrt(detection_noise / (2.0 * dt)) if detection_noise > 0 else 0.0
@@ -975,6 +1030,7 @@ def integrate_ensemble(
             rng_state,
             det_sigma,
             delay_steps,
+            det,
             out_n,
             out_L,
         )

@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 
-from ..feedback import signal_product
 from ..state import axis_from_angles, axis_rate_from_angles
 from ..system import System
 
@@ -55,7 +54,7 @@ def make_rhs(system: System, omega3: float):
         if sig != "none":
             n = axis_from_angles(a, b)
             nd = axis_rate_from_angles(a, b, ad, bd)
-            qq = float(signal_product(n, nd, sig))
+            qq = float(fb.product(n, nd))
             i = int(np.searchsorted(times, t, side="right")) - 1
             m = max(0.0, 1.0 + values[max(i, 0)] * R2 * qq)
         dU_da, dU_db = potential_gradient(a, b, A, th)

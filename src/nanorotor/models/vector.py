@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 
-from ..feedback import signal_product
 from ..system import System
 
 __all__ = ["torque", "axis_rate", "rhs", "make_rhs"]
@@ -38,9 +37,7 @@ def rhs(t: float, y: np.ndarray, system: System) -> np.ndarray:
     fb = system.feedback
     if fb.active:
         chi = float(fb.strength_at(t))
-        m = max(
-            0.0, 1.0 + chi * system.feedback_length**2 * float(signal_product(n, ndot, fb.signal))
-        )
+        m = max(0.0, 1.0 + chi * system.feedback_length**2 * float(fb.product(n, ndot)))
     Ldot = m * torque(n, system.depth, system.ellipticity)
     return np.concatenate([ndot, Ldot])
 
@@ -64,13 +61,15 @@ def make_rhs(system: System):
         m = 1.0
         if sig != "none":
             qq = 0.0
-            if sig in ("py", "py+pz"):
+            if fb.detector_form is not None:
+                qq = float(fb.product(np.array([nx, ny, nz]), np.array([dx, dy, dz])))
+            elif sig in ("py", "py+pz"):
                 qq += nx * ny * (dx * ny + nx * dy)
-            if sig in ("pz", "py+pz"):
+            if fb.detector_form is None and sig in ("pz", "py+pz"):
                 qq += nx * nz * (dx * nz + nx * dz)
-            if sig in ("xi", "xi+eta"):
+            if fb.detector_form is None and sig in ("xi", "xi+eta"):
                 qq += ny * dy
-            if sig in ("eta", "xi+eta"):
+            if fb.detector_form is None and sig in ("eta", "xi+eta"):
                 qq += nz * dz
             i = int(np.searchsorted(times, t, side="right")) - 1
             m = max(0.0, 1.0 + values[max(i, 0)] * R2 * qq)
