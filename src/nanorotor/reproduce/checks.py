@@ -241,9 +241,11 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, signal in zip(axes, ("xi", "eta"), strict=True):
         t, e, pred = _single_signal(out, trajectories, seed, workers, s, signal)
+        shown = np.where(np.isfinite(e) & (e < 1e6), e, np.nan)  # escaped: off the plot
+        shown_pred = np.where(np.isfinite(pred) & (pred < 1e6), pred, np.nan)
         for k in range(min(12, e.shape[0])):
-            ax.semilogy(t * 1e3, e[k], lw=0.7, color=f"C{k % 10}")
-            ax.semilogy(t * 1e3, pred[k], lw=0.7, ls="--", color=f"C{k % 10}")
+            ax.semilogy(t * 1e3, shown[k], lw=0.7, color=f"C{k % 10}")
+            ax.semilogy(t * 1e3, shown_pred[k], lw=0.7, ls="--", color=f"C{k % 10}")
         ax.semilogy(
             t * 1e3,
             np.median(np.where(np.isfinite(e), e, np.inf), axis=0),
