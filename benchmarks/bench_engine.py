@@ -117,13 +117,12 @@ def main() -> None:
     print()
 
     # 4. noise on vs off
-    N = 2000
-    off = kernel_time(fig3d(N, "10 ms", "0.1 ms"))
-    on = kernel_time(
-        fig3d(
-            N, "10 ms", "0.1 ms", environment={"pressure": "1e-3 Torr"}, noise={"shot_noise": True}
-        )
+    N = 2000  # best of 3: timings on the shared machine scatter by tens of per cent
+    noisy = fig3d(
+        N, "10 ms", "0.1 ms", environment={"pressure": "1e-3 Torr"}, noise={"shot_noise": True}
     )
+    off = min(kernel_time(fig3d(N, "10 ms", "0.1 ms")) for _ in range(3))
+    on = min(kernel_time(noisy) for _ in range(3))
     print("| noise | kernel wall (s), 2000 x 10 ms |")
     print("|---|---|")
     print(f"| off | {off:.2f} |")

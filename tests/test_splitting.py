@@ -120,10 +120,10 @@ def test_convergence_order(method, order, spp):
 
 
 def test_energy_drift_no_feedback():
-    """Ensemble-mean energy drift < 1e-6 relative (first vs last 1 ms). Short version: 96
-    trajectories x 20 ms; benchmarks/bench_kernel.py checks 1000 x 80 ms."""
-    n0, L0 = thermal_states(96, theta=TH_ELL, seed=7)
-    ns, Ls = run(n0, L0, TH_ELL, 0, 0.0, 20e-3, 1e-5)
+    """The issue's claim in full: the ensemble-mean energy of 1,000 thermal trajectories drifts
+    by < 1e-6 relative over 80 ms without feedback (mean over the first vs the last 1 ms)."""
+    n0, L0 = thermal_states(1000, theta=TH_ELL, seed=7)
+    ns, Ls = run(n0, L0, TH_ELL, 0, 0.0, 80e-3, 1e-5)
     E = eps(ns, Ls, TH_ELL).mean(axis=0)
     k = 100
     drift = (E[-k:].mean() - E[:k].mean()) / E[:k].mean()

@@ -334,10 +334,27 @@ def _uniform(st, l):
 
 @njit(cache=True, inline="always")
 def _normal_pair(st, l):
-    """Two independent standard normals (Box-Muller)."""
-    r = math.sqrt(-2.0 * math.log(_uniform(st, l)))
-    phi = 2.0 * math.pi * _uniform(st, l)
-    return r * math.cos(phi), r * math.sin(phi)
+    """Two independent standard normals: Marsaglia's polar method (no sin/cos; accepts pi/4 of
+    the uniform pairs)."""
+    while True:
+        u = 2.0 * _uniform(st, l) - 1.0
+        v = 2.0 * _uniform(st, l) - 1.0
+        q = u * u + v * v
+        if 0.0 < q < 1.0:
+            f = math.sqrt(-2.0 * math.log(q) / q)
+            return u * f, v * f
+
+
+@njit(cache=True, inline="always")
+def _normal(st, spare, has, l):
+    """One standard normal for lane l, using both halves of each Box-Muller pair."""
+    if has[l]:
+        has[l] = False
+        return spare[l]
+    a, b = _normal_pair(st, l)
+    spare[l] = b
+    has[l] = True
+    return a
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
@@ -428,7 +445,9 @@ def _splitting_kernel(
         gya = np.empty(W)
         gza = np.empty(W)
         st = np.empty((W, 4), dtype=np.uint64)
-        eta = np.zeros(W)  # detection noise of the current step, times chi R^2 / I_x units
+        eta = np.zeros(W)  # detection noise of the current step (1/s)
+        spare = np.zeros(W)  # the second normal of a Box-Muller pair, kept for the next draw
+        has = np.zeros(W, dtype=np.bool_)
         hist = np.zeros((nhist, W))  # measured q q' at step starts (delay)
         for l in range(W):
             i = i0 + l if l < m else i0
@@ -460,8 +479,7 @@ def _splitting_kernel(
                 last = sync or _k == sps - 1
                 if use_det:
                     for l in range(W):
-                        g1, _g2 = _normal_pair(st, l)
-                        eta[l] = det_sigma * g1
+                        eta[l] = det_sigma * _normal(st, spare, has, l)
                 if use_delay:
                     hrow = step % nhist
                     for l in range(W):
@@ -651,41 +669,62 @@ def _splitting_kernel(
                                 )
                 step += 1
                 if noise != 0:
-                    for l in range(W):  # scalar: log/sqrt/sin/cos of Box-Muller
+                    # Gas and shot noise together: both kick L by a Gaussian in the plane
+                    # perpendicular to n (n.D_shot.n = 0), the gas also L.n. Their in-plane
+                    # covariance s_perp^2 I + C_shot is drawn with a 2 x 2 Cholesky factor, so a
+                    # step costs 3 normals (docs/integrator.md). Scalar: log/sqrt/sin/cos.
+                    for l in range(W):
                         x = nx[l]
                         y = ny[l]
                         z = nz[l]
+                        # orthonormal e1, e2 spanning the plane perpendicular to n
+                        if abs(z) < 0.9:  # e1 = z x n / |z x n|
+                            e1x, e1y, e1z = -y, x, 0.0
+                        else:  # e1 = y x n / |y x n|
+                            e1x, e1y, e1z = z, 0.0, -x
+                        r = 1.0 / math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+                        e1x *= r
+                        e1y *= r
+                        e1z *= r
+                        e2x = y * e1z - z * e1y
+                        e2y = z * e1x - x * e1z
+                        e2z = x * e1y - y * e1x
+                        c11 = 0.0
+                        c12 = 0.0
+                        c22 = 0.0
                         if use_gas:
-                            g1, g2 = _normal_pair(st, l)
-                            g3, g4 = _normal_pair(st, l)
-                            ln = Lx[l] * x + Ly[l] * y + Lz[l] * z
-                            gn = g1 * x + g2 * y + g3 * z
-                            lpar = ou[2] * ln + ou[3] * g4
-                            Lx[l] = ou[0] * (Lx[l] - ln * x) + ou[1] * (g1 - gn * x) + lpar * x
-                            Ly[l] = ou[0] * (Ly[l] - ln * y) + ou[1] * (g2 - gn * y) + lpar * y
-                            Lz[l] = ou[0] * (Lz[l] - ln * z) + ou[1] * (g3 - gn * z) + lpar * z
+                            c11 = ou[1] * ou[1]
+                            c22 = c11
                         if use_shot:
-                            a1, a2 = _normal_pair(st, l)
-                            a3, b1 = _normal_pair(st, l)
-                            b2, b3 = _normal_pair(st, l)
-                            ar = shot[1] * x  # Re(n.E), E = E0 (cos th, i sin th, 0)
-                            ai = shot[2] * y  # Im(n.E)
-                            na = x * a1 + y * a2 + z * a3
-                            nb = x * b1 + y * b2 + z * b3
-                            # dL = sigma [ar n x xi1 + ai n x xi2 - (n.xi1) Re(E x n)
-                            #              - (n.xi2) Im(E x n)]       (docs/noise.md)
-                            Lx[l] += shot[0] * (
-                                ar * (y * a3 - z * a2) + ai * (y * b3 - z * b2) - nb * shot[2] * z
-                            )
-                            Ly[l] += shot[0] * (
-                                ar * (z * a1 - x * a3) + ai * (z * b1 - x * b3) + na * shot[1] * z
-                            )
-                            Lz[l] += shot[0] * (
-                                ar * (x * a2 - y * a1)
-                                + ai * (x * b2 - y * b1)
-                                - na * shot[1] * y
-                                + nb * shot[2] * x
-                            )
+                            # C = sigma^2 [(ar^2 + ai^2) I + (R.e_a)(R.e_b) + (J.e_a)(J.e_b)],
+                            # R = Re(E x n) = E0 (0, -c n_z, c n_y), J = Im(E x n)
+                            # = E0 (s n_z, 0, -s n_x), ar = E0 c n_x, ai = E0 s n_y
+                            ar = shot[1] * x
+                            ai = shot[2] * y
+                            r1 = shot[1] * (-z * e1y + y * e1z)
+                            r2 = shot[1] * (-z * e2y + y * e2z)
+                            j1 = shot[2] * (z * e1x - x * e1z)
+                            j2 = shot[2] * (z * e2x - x * e2z)
+                            s2 = shot[0] * shot[0]
+                            aa = ar * ar + ai * ai
+                            c11 += s2 * (aa + r1 * r1 + j1 * j1)
+                            c22 += s2 * (aa + r2 * r2 + j2 * j2)
+                            c12 += s2 * (r1 * r2 + j1 * j2)
+                        l11 = math.sqrt(c11)
+                        l21 = c12 / l11 if l11 > 0.0 else 0.0
+                        l22 = math.sqrt(max(c22 - l21 * l21, 0.0))
+                        g1, g2 = _normal_pair(st, l)
+                        d1 = l11 * g1
+                        d2 = l21 * g1 + l22 * g2
+                        ln = Lx[l] * x + Ly[l] * y + Lz[l] * z
+                        if use_gas:
+                            lpar = ou[2] * ln + ou[3] * _normal(st, spare, has, l)
+                            Lx[l] = ou[0] * (Lx[l] - ln * x) + lpar * x
+                            Ly[l] = ou[0] * (Ly[l] - ln * y) + lpar * y
+                            Lz[l] = ou[0] * (Lz[l] - ln * z) + lpar * z
+                        Lx[l] += d1 * e1x + d2 * e2x
+                        Ly[l] += d1 * e1y + d2 * e2y
+                        Lz[l] += d1 * e1z + d2 * e2z
             for l in range(W):
                 x = nx[l]
                 y = ny[l]
