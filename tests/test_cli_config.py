@@ -190,3 +190,14 @@ def test_resolved_config_round_trips():
     again = parse_config(json.loads(json.dumps(cfg.to_toml_dict())), "resolved")
     assert again == cfg
     assert load_config(None) == parse_config(load_config(None).to_toml_dict(), "resolved")
+
+
+def test_readme_config_example_is_valid():
+    """The configuration shown in the README validates (docs that run)."""
+    import tomllib
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    start = text.index("```toml") + len("```toml")
+    cfg = parse_config(tomllib.loads(text[start : text.index("```", start)]), "README.md")
+    assert cfg.system().environment.shot_noise
