@@ -108,11 +108,13 @@ def energy_vector(n, L, inertia_perp, depth, ellipticity) -> np.ndarray:
     |L|^2 - (L.n)^2 = |L x n|^2.
     """
     n, L = np.asarray(n, dtype=float), np.asarray(L, dtype=float)
-    norm2 = np.sum(n * n, axis=-1)
-    kinetic = np.sum(np.cross(L, n) ** 2, axis=-1) / norm2 / (2.0 * inertia_perp)
+    nx, ny, nz = n[..., 0], n[..., 1], n[..., 2]
+    Lx, Ly, Lz = L[..., 0], L[..., 1], L[..., 2]
+    norm2 = nx * nx + ny * ny + nz * nz
+    cross2 = (Ly * nz - Lz * ny) ** 2 + (Lz * nx - Lx * nz) ** 2 + (Lx * ny - Ly * nx) ** 2
     c2, s2 = np.cos(ellipticity) ** 2, np.sin(ellipticity) ** 2
-    excess = depth * ((c2 - s2) * n[..., 1] ** 2 + c2 * n[..., 2] ** 2) / norm2
-    return (kinetic + excess) / sc.k
+    total = cross2 / (2.0 * inertia_perp) + depth * ((c2 - s2) * ny * ny + c2 * nz * nz)
+    return total / (norm2 * sc.k)
 
 
 def energy_euler(alpha, beta, alpha_dot, beta_dot, inertia_perp, depth, ellipticity) -> np.ndarray:

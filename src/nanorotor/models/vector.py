@@ -26,7 +26,13 @@ def torque(n: np.ndarray, depth: float, ellipticity: float) -> np.ndarray:
 
 def axis_rate(n: np.ndarray, L: np.ndarray, inertia_perp: float) -> np.ndarray:
     """n' = (L x n) / I_x (1/s)."""
-    return np.cross(L, n) / inertia_perp
+    n, L = np.asarray(n, dtype=float), np.asarray(L, dtype=float)
+    out = np.empty(np.broadcast_shapes(n.shape, L.shape))
+    out[..., 0] = L[..., 1] * n[..., 2] - L[..., 2] * n[..., 1]
+    out[..., 1] = L[..., 2] * n[..., 0] - L[..., 0] * n[..., 2]
+    out[..., 2] = L[..., 0] * n[..., 1] - L[..., 1] * n[..., 0]
+    out /= inertia_perp
+    return out
 
 
 def rhs(t: float, y: np.ndarray, system: System) -> np.ndarray:
