@@ -194,6 +194,10 @@ def detect(
         ),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="one JSON object (watts)")] = False,
+    figure: Annotated[
+        Path | None,
+        typer.Option(help="also write a PNG of both signals against angle, next to p_y and p_z"),
+    ] = None,
 ) -> None:
     """Detector signals P45 (45-degree PBS) and Px (split detector) for one orientation."""
     import math
@@ -220,6 +224,11 @@ def detect(
         "p45_homodyne": float(sig["p45_homodyne"]),
         "px_homodyne": float(sig["px_homodyne"]),
     }
+    if figure is not None:
+        from .plots import plot_detector_signals
+
+        plot_detector_signals(p, trap, figure)
+        res["figure"] = str(figure)
     if as_json:
         print(json.dumps(res))
         return

@@ -324,20 +324,24 @@ def parse_config(data: dict, source: str = "") -> Config:
         raise ConfigError(_format_errors(exc, source)) from None
 
 
-def load_config(path: str | Path | None) -> Config:
-    """Read and validate a TOML config; ``None`` gives the built-in defaults."""
-    if path is None:
-        return parse_config(tomllib.loads(DEFAULT_CONFIG_TOML), "(built-in defaults)")
+def read_toml(path: str | Path) -> dict:
+    """The TOML file as a dict; unreadable or malformed files raise :class:`ConfigError`."""
     p = Path(path)
     try:
         text = p.read_text()
     except OSError as exc:
         raise ConfigError(f"cannot read config {p}: {exc.strerror}") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"invalid TOML in {p}: {exc}") from None
-    return parse_config(data, str(p))
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Read and validate a TOML config; ``None`` gives the built-in defaults."""
+    if path is None:
+        return parse_config(tomllib.loads(DEFAULT_CONFIG_TOML), "(built-in defaults)")
+    return parse_config(read_toml(path), str(path))
 
 
 #: The paper's cooling simulation (Fig. 3(c) set-up, shortened): used by `nanorotor run` alone.

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-__all__ = ["plot_run_summary", "plot_single_trajectory"]
+__all__ = ["plot_run_summary", "plot_single_trajectory", "plot_detector_signals"]
 
 
 def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.0) -> Path:
@@ -83,6 +83,73 @@ def plot_single_trajectory(
     axes[2].set_ylabel(r"$\varepsilon$ (K)")
     axes[2].set_title("energy of the four cooled DOF")
     fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_detector_signals(particle, trap, path: str | Path, n: int = 361) -> Path:
+    """P45 (45-degree PBS) and Px (split detector) against orientation, next to p_y and p_z.
+
+    Left: alpha swept at beta = pi/2; right: beta swept at alpha = 0. The particle sits at the
+    radiation-pressure offset z_d (Appendix B); p_y, p_z are drawn times the small-angle
+    calibration slope, so the curves coincide where the detection is linear.
+    """
+    import math
+
+    from .detection import (
+        axial_offset_force_balance,
+        detector_signals,
+        rayleigh_range,
+        signal_calibration,
+    )
+    from .state import axis_from_angles, dipole_components
+
+    path = Path(path)
+    zd = axial_offset_force_balance(particle, trap)
+    cal = signal_calibration(particle=particle, trap=trap, offset=zd)
+    angle = np.linspace(-math.pi, math.pi, n)
+    half = np.full(n, math.pi / 2)
+    s_a = detector_signals(angle, half, particle=particle, trap=trap, offset=zd)
+    py, _ = dipole_components(axis_from_angles(angle, half))
+    s_b = detector_signals(np.zeros(n), half - angle, particle=particle, trap=trap, offset=zd)
+    _, pz = dipole_components(axis_from_angles(np.zeros(n), half - angle))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for ax, sig, key, q, slope, xlabel, title in (
+        (
+            axes[0],
+            s_a,
+            "p45",
+            py,
+            cal["p45_per_py"],
+            r"$\alpha$ (rad), $\beta=\pi/2$",
+            r"45$^\circ$ PBS vs $p_y = n_x n_y$",
+        ),
+        (
+            axes[1],
+            s_b,
+            "px",
+            pz,
+            cal["px_per_pz"],
+            r"$\eta = \pi/2 - \beta$ (rad), $\alpha=0$",
+            r"split detection vs $p_z = n_x n_z$",
+        ),
+    ):
+        name = "P_{45}" if key == "p45" else "P_x"
+        ax.plot(angle, sig[key] * 1e6, label=f"${name}$ total")
+        ax.plot(angle, sig[f"{key}_homodyne"] * 1e6, ":", label="homodyne part")
+        ax.plot(
+            angle, slope * q * 1e6, "--", label="slope x " + ("$p_y$" if key == "p45" else "$p_z$")
+        )
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(f"${name}$ ($\\mu$W)")
+        ax.set_title(title)
+        ax.legend(fontsize=8)
+    fig.suptitle(
+        f"{type(particle).__name__}, {trap.wavelength * 1e9:.0f} nm, {trap.power:g} W, "
+        f"NA {trap.numerical_aperture:g}, $z_d/z_R$ = {zd / rayleigh_range(trap):.3f}",
+        fontsize=10,
+    )
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path

@@ -29,7 +29,6 @@ import json
 import math
 import os
 import threading
-import tomllib
 import uuid
 import warnings
 from collections.abc import Callable, Mapping
@@ -41,7 +40,7 @@ import numpy as np
 import typer
 
 from . import __version__
-from .config import Config, ConfigError, parse_config
+from .config import Config, ConfigError, parse_config, read_toml
 from .io import TIME_VARS, TRAJ_VARS, ChunkStore, config_fingerprint
 from .observables import VARIABLE_ATTRS
 
@@ -456,15 +455,10 @@ def _base_data(base) -> tuple[dict, Mapping | None]:
     if isinstance(base, Config):
         return base.to_toml_dict(), None
     if isinstance(base, str | Path):
-        p = Path(base)
         try:
-            text = p.read_text()
-        except OSError as exc:
-            raise SweepError(f"cannot read config {p}: {exc.strerror}") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise SweepError(f"invalid TOML in {p}: {exc}") from None
+            data = read_toml(base)
+        except ConfigError as exc:
+            raise SweepError(str(exc)) from None
     elif isinstance(base, Mapping):
         data = copy.deepcopy(dict(base))
     else:
