@@ -159,6 +159,13 @@ def test_cli_detect_json_follows_p_y():
     assert bad.exit_code == 2 and "offset" in bad.output
 
 
+def test_cli_detect_figure(tmp_path):
+    png = tmp_path / "signals.png"
+    res = runner.invoke(app, ["detect", "--figure", str(png), "--json"])
+    assert res.exit_code == 0, res.output
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_fast_results_do_not_depend_on_chunks_or_workers(tmp_path):
     data = {
         "trap": {"angular_frequency": 2.19e6, "ellipticity": 0.3},
