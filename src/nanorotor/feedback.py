@@ -26,7 +26,6 @@ A laser's power cannot be negative, so m is clipped at 0; results count the clip
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -181,23 +180,3 @@ class Feedback:
         if self.signal == "none":
             values[:] = 0.0
         return times, values
-
-    @staticmethod
-    def ramp(
-        signal: str, start: float, first_time: float, every: float, factor: float, stop: float
-    ) -> Feedback:
-        """chi = start until ``first_time``, then times ``factor`` every ``every`` up to ``stop``.
-
-        ``Feedback.ramp("xi+eta", 1e7, 3e-3, 1e-3, 10, 1e12)`` is the schedule of Fig. 4(a).
-        """
-        sched: list[tuple[float, float]] = []
-        chi, t = start, first_time
-        while chi * factor <= stop * (1 + 1e-12):
-            chi *= factor
-            sched.append((t, chi))
-            t += every
-        return Feedback(signal, start, tuple(sched))
-
-
-def _as_schedule(pairs: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
-    return tuple((float(t), float(s)) for t, s in pairs)

@@ -110,8 +110,3 @@ def fixed_states(
     """``count`` copies of one state."""
     vals = (alpha, beta, gamma, alpha_dot, beta_dot, omega3)
     return EulerStates(*(np.full(count, float(v)) for v in vals))
-
-
-def vector_states(states: EulerStates, system: System) -> tuple[np.ndarray, np.ndarray]:
-    """Convenience: (n, L) of Euler states."""
-    return states.to_vector(system)
