@@ -227,48 +227,6 @@ def _drift(nx, ny, nz, Lx, Ly, Lz, c):
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
-def _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code):
-    """Exact flow of L' = max(0, 1 + chi R^2 qq') n x F(n) for time tk with n fixed.
-
-    fb = chi R^2 / I_x; code = feedback signal code (0 or fb == 0: no feedback)."""
-    fx = a2c2 * nx
-    fy = a2s2 * ny
-    tx = -nz * fy
-    ty = nz * fx
-    tz = nx * fy - ny * fx
-    f = tk
-    if fb != 0.0 and code != 0:
-        gx = 0.0
-        gy = 0.0
-        gz = 0.0
-        if code == 1 or code == 3:  # py: q = nx ny, g = q (ny, nx, 0)
-            q = nx * ny
-            gx += q * ny
-            gy += q * nx
-        if code == 2 or code == 3:  # pz: q = nx nz, g = q (nz, 0, nx)
-            q = nx * nz
-            gx += q * nz
-            gz += q * nx
-        if code == 4 or code == 6:  # xi
-            gy += ny
-        if code == 5 or code == 6:  # eta
-            gz += nz
-        wx = ny * gz - nz * gy
-        wy = nz * gx - nx * gz
-        wz = nx * gy - ny * gx
-        s0 = 1.0 + fb * (wx * Lx + wy * Ly + wz * Lz)
-        if s0 <= 0.0:
-            return Lx, Ly, Lz  # laser off: s keeps its sign during the kick
-        x = fb * (wx * tx + wy * ty + wz * tz) * tk
-        if abs(x) < 1e-2:
-            e = 1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0 + x / 720.0))))
-        else:
-            e = math.expm1(x) / x
-        f = tk * s0 * e
-    return Lx + tx * f, Ly + ty * f, Lz + tz * f
-
-
-@njit(cache=True, fastmath=_FM, inline="always")
 def _g_ideal(x, y, z, wpy, wpz, wxi, weta):
     """g(n) with q q' = g . n' for the ideal signals of nanorotor.feedback (weights 0 or 1)."""
     qy = wpy * x * y
@@ -650,7 +608,7 @@ def _splitting_kernel(
                     if wide:
                         for l in range(W):
                             if abs(xa[l]) >= 1e-2:
-                                Lx[l], Ly[l], Lz[l] = _kick_clipped(
+                                Lx[l], Ly[l], Lz[l] = _kick_exact(
                                     nx[l],
                                     ny[l],
                                     nz[l],
@@ -747,34 +705,15 @@ def _splitting_kernel(
 
 
 @njit(cache=True, fastmath=_FM)
-def _kick_clipped(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det):
-    """The exact kick (:func:`_kick`) with m clipped to [m_lo, m_hi] (scalar, rare cases).
+def _kick_exact(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det):
+    """Exact flow of L' = m tau(n) for time tk with n fixed (scalar; the kernel's rare cases).
 
-    ``shift`` (detection noise times chi R^2) is added to s = 1 + c.L; it is constant over
-    the kick, so s = s0 exp(k t) still holds and the flow stays exact."""
-    if shift != 0.0 or det[10] != 0.0:
-        return _kick_shifted(
-            nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det
-        )
-    fx = a2c2 * nx
-    fy = a2s2 * ny
-    tx = -nz * fy
-    ty = nz * fx
-    tz = nx * fy - ny * fx
-    if m_lo > 0.0 or m_hi < math.inf:
-        Ln = _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
-        # mean modulation over the kick, from the exact unclipped flow, then clipped
-        mt = ((Ln[0] - Lx) * tx + (Ln[1] - Ly) * ty + (Ln[2] - Lz) * tz) / (
-            (tx * tx + ty * ty + tz * tz) * tk + 1e-300
-        )
-        mt = min(max(mt, m_lo), m_hi)
-        return Lx + tx * tk * mt, Ly + ty * tk * mt, Lz + tz * tk * mt
-    return _kick(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code)
-
-
-@njit(cache=True, fastmath=_FM)
-def _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, shift, det):
-    """Exact kick with s = 1 + shift + c.L, clipped to [m_lo, m_hi] (scalar, rare cases)."""
+    s = 1 + shift + c.L with c.L = chi R^2 q q' (q q' = g(n).n' is affine in L) obeys
+    ds/dt = k s, k = c.tau, so s = s0 exp(k t) and L(tk) = L0 + tau s0 (exp(k tk) - 1)/k. s keeps
+    its sign, so the clip at 0 is exact; with a modulation limit the kick's mean modulation
+    s0 (exp(k tk) - 1)/(k tk) is clipped to [m_lo, m_hi] (crossings within a kick are not
+    resolved). ``shift`` is the
+    detection noise times chi R^2, constant over the kick; det selects a detector signal."""
     fx = a2c2 * nx
     fy = a2s2 * ny
     tx = -nz * fy
@@ -789,13 +728,11 @@ def _kick_shifted(nx, ny, nz, Lx, Ly, Lz, tk, a2c2, a2s2, fb, code, m_lo, m_hi, 
     wy = nz * gx - nx * gz
     wz = nx * gy - ny * gx
     s0 = 1.0 + shift + fb * (wx * Lx + wy * Ly + wz * Lz)
-    if s0 <= m_lo:
-        f = tk * m_lo
-    elif s0 >= m_hi:
-        f = tk * m_hi
-    else:
+    mean = 0.0  # laser off: s keeps its sign during the kick
+    if s0 > 0.0:
         x = fb * (wx * tx + wy * ty + wz * tz) * tk
-        f = tk * s0 * (math.expm1(x) / x if abs(x) > 1e-12 else 1.0 + 0.5 * x)
+        mean = s0 * (math.expm1(x) / x if abs(x) > 1e-12 else 1.0 + 0.5 * x)
+    f = tk * min(max(mean, m_lo), m_hi)  # the mean modulation over the kick, clipped
     return Lx + tx * f, Ly + ty * f, Lz + tz * f
 
 
