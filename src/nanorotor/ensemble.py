@@ -9,6 +9,7 @@ chunk file -> (all chunks) -> results file. Trajectory k's initial state depends
 from __future__ import annotations
 
 import json
+import multiprocessing
 import math
 import os
 from collections.abc import Callable
@@ -133,7 +134,10 @@ def run_ensemble(
     if progress:
         progress(done, N)
     if config.run.method == "reference" and workers > 1 and len(pending) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        # spawn, not fork: forking a process whose numba kernels already started OpenMP
+        # threads is unsafe (libgomp aborts the child)
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             futures = {pool.submit(chunk_result, config, idx, 1): (k, idx) for k, idx in pending}
             for fut in as_completed(futures):
                 k, idx = futures[fut]

@@ -1,12 +1,15 @@
-"""Observables of sampled trajectories: energy, angles, tip, dipole components, clip counts."""
+"""Observables of sampled trajectories: energy, angles, tip, dipole components, clip counts.
+
+Energy and clip count come from one compiled pass (integrators.samples); the numpy formulas of
+nanorotor.state / nanorotor.feedback are the second route they are tested against."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .feedback import modulation
-from .models.vector import axis_rate
-from .state import angles_from_axis, dipole_components, energy_vector, tip_coordinates
+from .feedback import SIGNAL_CODES
+from .integrators.samples import energy_and_clips
+from .state import angles_from_axis, dipole_components, tip_coordinates
 from .system import System
 
 __all__ = ["observables", "VARIABLE_ATTRS"]
@@ -46,8 +49,19 @@ def observables(
             out["alpha"] = a
         if "beta" in names:
             out["beta"] = b
+    fb = system.feedback
+    energy, clips = energy_and_clips(
+        n,
+        L,
+        inertia_perp=system.inertia_perp,
+        depth=system.depth,
+        ellipticity=system.ellipticity,
+        signal_code=SIGNAL_CODES[fb.signal] if fb.active else 0,
+        detector_form=fb.detector_form if fb.active else None,
+        chi_r2=fb.strength_at(times) * system.feedback_length**2 if fb.active else None,
+    )
     if "energy" in names:
-        out["energy"] = energy_vector(n, L, system.inertia_perp, system.depth, system.ellipticity)
+        out["energy"] = energy
     if names & {"p_y", "p_z"}:
         py, pz = dipole_components(n)
         if "p_y" in names:
@@ -61,11 +75,5 @@ def observables(
         if "tip_z" in names:
             out["tip_z"] = tz
     out["omega3"] = np.sum(L[:, 0] * n[:, 0], axis=-1) / system.inertia_axial
-    fb = system.feedback
-    if fb.active:
-        qq = fb.product(n, axis_rate(n, L, system.inertia_perp))
-        chi = fb.strength_at(times)[None, :]
-        out["clip_count"] = np.sum(modulation(qq, chi, system.feedback_length) < 0, axis=1)
-    else:
-        out["clip_count"] = np.zeros(n.shape[0], dtype=np.int64)
+    out["clip_count"] = clips
     return out

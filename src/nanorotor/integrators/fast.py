@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import scipy.constants as sc
 
 from ..feedback import SIGNAL_CODES
 from ..system import System
 from ..thermal import EulerStates
 
-__all__ = ["integrate_fast", "integrate_vector"]
+__all__ = ["integrate_fast", "integrate_vector", "feedback_scale", "default_steps_per_period"]
 
 
 def integrate_fast(
@@ -73,6 +76,36 @@ def noise_parameters(system: System) -> dict:
     return out
 
 
+def feedback_scale(system: System) -> float:
+    """kappa = chi_max R^2 k_B T / (I_x omega): the feedback's modulation depth for thermal
+    states at the system's temperature (0 without feedback); sets the default step."""
+    fb = system.feedback
+    if not fb.active:
+        return 0.0
+    chi_max = float(np.max(fb.strength_table()[1]))
+    return (
+        chi_max
+        * system.feedback_length**2
+        * sc.k
+        * system.temperature
+        / (system.inertia_perp * system.omega)
+    )
+
+
+def default_steps_per_period(system: System) -> int:
+    """The default steps per libration period of the fast engine for this system: set by the
+    feedback scale (splitting.steps_per_period_for), and, with a feedback delay, at least
+    enough steps that the delay spans the history the interpolation needs."""
+    from . import splitting
+
+    spp = splitting.steps_per_period_for(feedback_scale(system))
+    fb = system.feedback
+    if fb.active and fb.delay > 0:
+        need = splitting.min_delay_steps(splitting.DEFAULT_METHOD) * system.period / fb.delay
+        spp = max(spp, math.ceil(need * (1.0 + 1e-9)))
+    return spp
+
+
 def integrate_vector(
     system: System,
     n0: np.ndarray,
@@ -90,7 +123,7 @@ def integrate_vector(
 
     times = np.asarray(times, dtype=float)
     interval = float(times[1] - times[0])
-    spp = steps_per_period or splitting.default_steps_per_period
+    spp = steps_per_period or default_steps_per_period(system)
     dt, steps_per_sample = splitting.choose_step(system.omega, interval, spp)
     fb = system.feedback
     chi_times, chi_values = fb.strength_table()

@@ -40,6 +40,7 @@ __all__ = [
     "DEFAULT_METHOD",
     "ORDER_METHODS",
     "default_steps_per_period",
+    "steps_per_period_for",
     "choose_step",
     "integrate_ensemble",
     "method_coefficients",
@@ -112,6 +113,53 @@ def _bm6(drift_is_a: bool) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
+# Blanes & Moan (2002), Table 2, PRK order 6, 10 stages ("S10"): a (A flow), b (B flow)
+_BM6_A = (
+    0.0502627644003922,
+    0.413514300428344,
+    0.0450798897943977,
+    -0.188054853819569,
+    0.541960678450780,
+)
+_BM6_B = (0.148816447901042, -0.132385865767784, 0.067307604692185, 0.432666402578175)
+# Blanes & Moan (2002), Table 3, SRKN_11^b, order 6 for RKN problems ([B,[B,[B,A]]] = 0, B the
+# potential kick), 11 kick evaluations (first and last kick merged across steps)
+_RKN6_B = (
+    0.0414649985182624,
+    0.198128671918067,
+    -0.0400061921041533,
+    0.0752539843015807,
+    -0.0115113874206879,
+)
+_RKN6_A = (
+    0.123229775946271,
+    0.290553797799558,
+    -0.127049212625417,
+    -0.246331761062075,
+    0.357208872795928,
+)
+
+
+def _prk(a_half, b_half, drift_is_a: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Symmetric PRK splitting e^{a1 A} e^{b1 B} ... e^{b1 B} e^{a1 A} from its first halves."""
+    a_mid = 1.0 - 2.0 * sum(a_half)
+    b_last = 0.5 - sum(b_half)
+    a = list(a_half) + [a_mid] + list(a_half)[::-1]
+    b = list(b_half) + [b_last, b_last] + list(b_half)[::-1]
+    if drift_is_a:
+        return np.array(a), np.array(b)
+    return np.array([0.0] + b + [0.0]), np.array(a)
+
+
+def _rkn_b() -> tuple[np.ndarray, np.ndarray]:
+    """SRKN_11^b: e^{b1 B} e^{a1 A} ... e^{a1 A} e^{b1 B} (B = kick), in DKD form."""
+    b_last = 0.5 - sum(_RKN6_B)
+    a_mid = 1.0 - 2.0 * sum(_RKN6_A)
+    b = list(_RKN6_B) + [b_last, b_last] + list(_RKN6_B)[::-1]
+    a = [0.0] + list(_RKN6_A) + [a_mid] + list(_RKN6_A)[::-1] + [0.0]
+    return np.array(a), np.array(b)
+
+
 #: name -> (drift coefficients a (len s+1), kick coefficients b (len s)); a step is
 #: D(a0 h) K(b0 h) D(a1 h) ... K(b_{s-1} h) D(a_s h)
 METHODS: dict[str, tuple[np.ndarray, np.ndarray]] = {
@@ -122,6 +170,9 @@ METHODS: dict[str, tuple[np.ndarray, np.ndarray]] = {
     "bm4k": _bm6(False),
     "kl6": _strang_composition(_KL6),
     "kl8": _strang_composition(_KL8),
+    "bm6": _prk(_BM6_A, _BM6_B, True),
+    "bm6k": _prk(_BM6_A, _BM6_B, False),
+    "rkn6": _rkn_b(),
 }
 #: formal order of each method
 METHOD_ORDER: dict[str, int] = {
@@ -132,13 +183,32 @@ METHOD_ORDER: dict[str, int] = {
     "bm4k": 4,
     "kl6": 6,
     "kl8": 8,
+    "bm6": 6,
+    "bm6k": 6,
+    "rkn6": 6,
 }
-ORDER_METHODS: dict[int, str] = {2: "strang", 4: "bm4", 6: "kl6", 8: "kl8"}
-DEFAULT_METHOD = "kl8"
+ORDER_METHODS: dict[int, str] = {2: "strang", 4: "bm4", 6: "bm6k", 8: "kl8"}
+DEFAULT_METHOD = "bm6k"
 
-#: Default steps per libration period 2 pi / omega for the default method (kl8). At 300 K this
-#: keeps the per-trajectory energy error below ~1e-7 relative (docs/integrator.md).
-default_steps_per_period: int = 16
+#: Default steps per libration period 2 pi / omega for the default method (bm6k). The energy error
+#: has two parts (docs/integrator.md): the splitting error of the near-harmonic libration, the same
+#: at any temperature, and a part proportional to the feedback's modulation depth, measured by
+#: kappa = chi_max R^2 k_B T / (I_x omega) (about chi R^2 <q q'> for thermal states at T). Below
+#: WEAK_FEEDBACK_KAPPA (chi = 1e8 s/m^2 at 300 K for the paper's dumbbell) the first part
+#: dominates and 10 steps per period keep the worst relative energy error over 2 ms below
+#: ~4e-7; above it 13 steps keep it below 1e-6 (measured on 56 thermal states).
+STEPS_WEAK_FEEDBACK: int = 10
+STEPS_STRONG_FEEDBACK: int = 13
+WEAK_FEEDBACK_KAPPA: float = 0.015
+#: the default for an unknown or strong feedback (the safe choice)
+default_steps_per_period: int = STEPS_STRONG_FEEDBACK
+
+
+def steps_per_period_for(kappa: float) -> int:
+    """Default steps per libration period for the feedback scale kappa (see above)."""
+    if not (kappa >= 0.0):
+        raise ValueError(f"kappa must be >= 0, got {kappa!r}")
+    return STEPS_WEAK_FEEDBACK if kappa <= WEAK_FEEDBACK_KAPPA else STEPS_STRONG_FEEDBACK
 
 
 def method_coefficients(method: str) -> tuple[np.ndarray, np.ndarray]:
@@ -184,7 +254,7 @@ def _drift(nx, ny, nz, Lx, Ly, Lz, c):
     uy = Ly * c
     uz = Lz * c
     p2 = ux * ux + uy * uy + uz * uz
-    if p2 < 0.0625:
+    if p2 < SERIES_P2:
         # sin(p)/p and (1 - cos p)/p^2 by their Taylor series in p^2 (error < 1e-17 for p < 1/4)
         s1 = 1.0 + p2 * (
             -1.0 / 6.0
@@ -264,6 +334,65 @@ def _gvec(x, y, z, wpy, wpz, wxi, weta, det):
     return _g_ideal(x, y, z, wpy, wpz, wxi, weta)
 
 
+@njit(cache=True, fastmath=_FM, inline="always")
+def _rotate_series(x, y, z, ux, uy, uz, p2):
+    """n rotated about u by |u| = sqrt(p2), p2 < SERIES_P2 (Rodrigues, sin p/p and (1 - cos p)/p^2
+    by their Taylor series; error < 1e-17): n + s1 (u x n) + s2 (u (u.n) - n p2)."""
+    s1 = 1.0 + p2 * (
+        -1.0 / 6.0
+        + p2
+        * (
+            1.0 / 120.0
+            + p2
+            * (-1.0 / 5040.0 + p2 * (1.0 / 362880.0 + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0)))
+        )
+    )
+    s2 = 0.5 + p2 * (
+        -1.0 / 24.0
+        + p2
+        * (
+            1.0 / 720.0
+            + p2
+            * (
+                -1.0 / 40320.0
+                + p2 * (1.0 / 3628800.0 + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0))
+            )
+        )
+    )
+    cx = uy * z - uz * y
+    cy = uz * x - ux * z
+    cz = ux * y - uy * x
+    un = ux * x + uy * y + uz * z
+    return (
+        x + s1 * cx + s2 * (ux * un - x * p2),
+        y + s1 * cy + s2 * (uy * un - y * p2),
+        z + s1 * cz + s2 * (uz * un - z * p2),
+    )
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _kick_series(x, y, z, lx, ly, lz, gx, gy, gz, a2c2, a2s2, fb, tk, shift, m_lo, m_hi):
+    """The kick for |k tk| < 1e-2 ((e^x - 1)/x by its series): (L', x = k tk)."""
+    fx = a2c2 * x
+    fy = a2s2 * y
+    tx = -z * fy
+    ty = z * fx
+    tz = x * fy - y * fx
+    wx = y * gz - z * gy
+    wy = z * gx - x * gz
+    wz = x * gy - y * gx
+    s0 = 1.0 + fb * (wx * lx + wy * ly + wz * lz) + shift
+    xx = fb * (wx * tx + wy * ty + wz * tz) * tk
+    e = 1.0 + xx * (0.5 + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0))))
+    f = tk * s0 * e
+    f = tk * m_lo if s0 <= m_lo else f
+    f = tk * m_hi if s0 >= m_hi else f
+    return lx + tx * f, ly + ty * f, lz + tz * f, xx
+
+
+#: rotation angles p with p^2 below this use the series of _rotate_series (p < 1/4 rad; at
+#: 300 K and 10 steps per period p is ~0.03); larger ones are redone with sin/cos (_drift)
+SERIES_P2 = 0.0625
 _LANES = 32  # trajectories per block: two AVX-512 registers of doubles per quantity
 _FMV = {"contract", "nsz", "arcp"}  # no reassociation: lane results do not depend on neighbours
 
@@ -377,9 +506,11 @@ def _splitting_kernel(
     use_det = det_sigma > 0.0
     use_delay = delay > 0.0
     use_detq = det[10] != 0.0
+    xi_family = wpy == 0.0 and wpz == 0.0  # signals of n_y, n_z only: a cheaper g(n)
     sync = noise != 0 or use_det or use_delay  # state needed at every step start
     nhist = int(delay) + 8 if use_delay else 1
     # time offsets (in steps) of the kicks within a step: cumulative drift coefficients
+    fsal = a[0] == 0.0 and a[ns] == 0.0
     koff = np.empty(ns)
     acc = 0.0
     for q in range(ns):
@@ -427,6 +558,7 @@ def _splitting_kernel(
         j = 0
         step = 0
         pend = 0.0  # trailing drift of the previous step, merged into the next leading drift
+        kpend = 0.0  # FSAL methods: last kick of the previous step, merged into the first kick
         for s in range(1, nsamp):
             for _k in range(sps):
                 t = t0 + step * dt
@@ -434,7 +566,14 @@ def _splitting_kernel(
                     j += 1
                 fb = chi_values[j] * r2 * inv_ix
                 chir2 = chi_values[j] * r2
+                plain = chir2 == 0.0 or code == 0  # m = 1 in every kick of this step
                 last = sync or _k == sps - 1
+                # FSAL (first drift and last drift zero): the last kick of this step can be
+                # merged into the first kick of the next (n is fixed between them and the kick
+                # flow is autonomous) unless the state is needed at the step end or chi changes
+                merge = fsal and not last
+                if merge and j + 1 < nchi:
+                    merge = chi_times[j + 1] > t + dt + 1e-6 * dt
                 if use_det:
                     for l in range(W):
                         eta[l] = det_sigma * _normal(st, spare, has, l)
@@ -463,69 +602,36 @@ def _splitting_kernel(
                     else:
                         pend = a[ns]
                         break
-                    # ---- drift: Rodrigues rotation with the series of sin(p)/p, (1-cos p)/p^2
-                    big = False
-                    for l in range(W):
-                        ux = Lx[l] * c
-                        uy = Ly[l] * c
-                        uz = Lz[l] * c
-                        p2 = ux * ux + uy * uy + uz * uz
-                        p2a[l] = p2
-                        big |= p2 >= 0.0625
-                        x = nx[l]
-                        y = ny[l]
-                        z = nz[l]
-                        ox[l] = x
-                        oy[l] = y
-                        oz[l] = z
-                        s1 = 1.0 + p2 * (
-                            -1.0 / 6.0
-                            + p2
-                            * (
-                                1.0 / 120.0
-                                + p2
-                                * (
-                                    -1.0 / 5040.0
-                                    + p2
-                                    * (
-                                        1.0 / 362880.0
-                                        + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0)
-                                    )
-                                )
-                            )
-                        )
-                        s2 = 0.5 + p2 * (
-                            -1.0 / 24.0
-                            + p2
-                            * (
-                                1.0 / 720.0
-                                + p2
-                                * (
-                                    -1.0 / 40320.0
-                                    + p2
-                                    * (
-                                        1.0 / 3628800.0
-                                        + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0)
-                                    )
-                                )
-                            )
-                        )
-                        cx = uy * z - uz * y
-                        cy = uz * x - ux * z
-                        cz = ux * y - uy * x
-                        un = ux * x + uy * y + uz * z
-                        nx[l] = x + s1 * cx + s2 * (ux * un - x * p2)
-                        ny[l] = y + s1 * cy + s2 * (uy * un - y * p2)
-                        nz[l] = z + s1 * cz + s2 * (uz * un - z * p2)
-                    if big:
+                    if c != 0.0:  # zero drifts (FSAL methods) are skipped
+                        # ---- drift alone (Rodrigues, series; large angles redone exactly)
+                        big = False
                         for l in range(W):
-                            if p2a[l] >= 0.0625:
-                                nx[l], ny[l], nz[l] = _drift(
-                                    ox[l], oy[l], oz[l], Lx[l], Ly[l], Lz[l], c
-                                )
+                            ux = Lx[l] * c
+                            uy = Ly[l] * c
+                            uz = Lz[l] * c
+                            p2 = ux * ux + uy * uy + uz * uz
+                            p2a[l] = p2
+                            big |= p2 >= SERIES_P2
+                            x = nx[l]
+                            y = ny[l]
+                            z = nz[l]
+                            ox[l] = x
+                            oy[l] = y
+                            oz[l] = z
+                            nx[l], ny[l], nz[l] = _rotate_series(x, y, z, ux, uy, uz, p2)
+                        if big:
+                            for l in range(W):
+                                if p2a[l] >= SERIES_P2:
+                                    nx[l], ny[l], nz[l] = _drift(
+                                        ox[l], oy[l], oz[l], Lx[l], Ly[l], Lz[l], c
+                                    )
                     if sub == ns:
                         break
-                    tk = b[sub] * dt
+                    tk = (b[sub] + kpend) * dt if sub == 0 else b[sub] * dt
+                    kpend = 0.0
+                    if merge and sub == ns - 1:
+                        kpend = b[sub]
+                        continue
                     if use_delay:
                         # ---- kick with the delayed measured signal: m constant over the kick
                         pos = step + koff[sub] - delay
@@ -560,51 +666,83 @@ def _splitting_kernel(
                             Lz[l] += (x * fy - y * fx) * f
                         continue
                     # ---- kick: exact flow of L' = m tau(n), m = clip(1 + c.L) in [m_lo, m_hi]
-                    # g(n) first, in its own loop, so that both forms vectorise
-                    if use_detq:
+                    wide = False
+                    if plain:  # no feedback: m = 1
+                        for l in range(W):
+                            x = nx[l]
+                            y = ny[l]
+                            z = nz[l]
+                            fx = a2c2 * x
+                            fy = a2s2 * y
+                            Lx[l] += -z * fy * tk
+                            Ly[l] += z * fx * tk
+                            Lz[l] += (x * fy - y * fx) * tk
+                        continue
+                    if not use_detq:  # ideal signal: g(n) inline
+                        for l in range(W):
+                            lx = Lx[l]
+                            ly = Ly[l]
+                            lz = Lz[l]
+                            ox[l] = lx
+                            oy[l] = ly
+                            oz[l] = lz
+                            x = nx[l]
+                            y = ny[l]
+                            z = nz[l]
+                            if xi_family:  # g = (0, w_xi n_y, w_eta n_z)
+                                gx, gy, gz = 0.0, wxi * y, weta * z
+                            else:
+                                gx, gy, gz = _g_ideal(x, y, z, wpy, wpz, wxi, weta)
+                            Lx[l], Ly[l], Lz[l], xx = _kick_series(
+                                x,
+                                y,
+                                z,
+                                lx,
+                                ly,
+                                lz,
+                                gx,
+                                gy,
+                                gz,
+                                a2c2,
+                                a2s2,
+                                fb,
+                                tk,
+                                chir2 * eta[l],
+                                m_lo,
+                                m_hi,
+                            )
+                            xa[l] = xx
+                            wide |= abs(xx) >= 1e-2
+                    else:  # detector signal: g(n) first, in its own loop (vectorises)
                         for l in range(W):
                             gxa[l], gya[l], gza[l] = _g_detector(nx[l], ny[l], nz[l], det)
-                    else:
                         for l in range(W):
-                            gxa[l], gya[l], gza[l] = _g_ideal(
-                                nx[l], ny[l], nz[l], wpy, wpz, wxi, weta
+                            lx = Lx[l]
+                            ly = Ly[l]
+                            lz = Lz[l]
+                            ox[l] = lx
+                            oy[l] = ly
+                            oz[l] = lz
+                            Lx[l], Ly[l], Lz[l], xx = _kick_series(
+                                nx[l],
+                                ny[l],
+                                nz[l],
+                                lx,
+                                ly,
+                                lz,
+                                gxa[l],
+                                gya[l],
+                                gza[l],
+                                a2c2,
+                                a2s2,
+                                fb,
+                                tk,
+                                chir2 * eta[l],
+                                m_lo,
+                                m_hi,
                             )
-                    wide = False
-                    for l in range(W):
-                        x = nx[l]
-                        y = ny[l]
-                        z = nz[l]
-                        fx = a2c2 * x
-                        fy = a2s2 * y
-                        tx = -z * fy
-                        ty = z * fx
-                        tz = x * fy - y * fx
-                        gx = gxa[l]
-                        gy = gya[l]
-                        gz = gza[l]
-                        wx = y * gz - z * gy
-                        wy = z * gx - x * gz
-                        wz = x * gy - y * gx
-                        lx = Lx[l]
-                        ly = Ly[l]
-                        lz = Lz[l]
-                        ox[l] = lx
-                        oy[l] = ly
-                        oz[l] = lz
-                        s0 = 1.0 + fb * (wx * lx + wy * ly + wz * lz) + chir2 * eta[l]
-                        xx = fb * (wx * tx + wy * ty + wz * tz) * tk
-                        xa[l] = xx
-                        wide |= abs(xx) >= 1e-2
-                        e = 1.0 + xx * (
-                            0.5
-                            + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0)))
-                        )
-                        f = tk * s0 * e
-                        f = tk * m_lo if s0 <= m_lo else f
-                        f = tk * m_hi if s0 >= m_hi else f
-                        Lx[l] = lx + tx * f
-                        Ly[l] = ly + ty * f
-                        Lz[l] = lz + tz * f
+                            xa[l] = xx
+                            wide |= abs(xx) >= 1e-2
                     if wide:
                         for l in range(W):
                             if abs(xa[l]) >= 1e-2:
@@ -855,7 +993,7 @@ def integrate_ensemble(
     dt: float,
     steps_per_sample: int,
     n_samples: int,
-    order: int = 8,
+    order: int | None = None,
     method: str | None = None,
     t0: float = 0.0,
     modulation_bounds: tuple[float, float] = (0.0, math.inf),
@@ -915,6 +1053,8 @@ def integrate_ensemble(
         raise ValueError("chi_times must start at 0 and increase strictly")
     if np.any(chi_values < 0) or not np.all(np.isfinite(chi_values)):
         raise ValueError("chi_values must be finite and >= 0")
+    if method is None and order is None:
+        method = DEFAULT_METHOD
     if method is None:
         if order not in ORDER_METHODS:
             raise ValueError(f"order must be one of {sorted(ORDER_METHODS)}; got {order!r}")

@@ -15,10 +15,10 @@ THETAS = [k * math.pi / 32 for k in range(8)]  # 0 .. 7 pi/32
 EXTENDED_STOP = 1e18  # s/m^2
 
 
-def _default_spp() -> float:
-    from ..integrators.splitting import default_steps_per_period
+def _default_spp(config) -> float:
+    from ..integrators.fast import default_steps_per_period
 
-    return float(default_steps_per_period)
+    return float(default_steps_per_period(config.system()))
 
 
 def ramp_schedule(start=1e7, first=3e-3, every=1e-3, factor=10.0, stop=1e12):
@@ -50,8 +50,9 @@ def run(
     # "the same method" continued: x10 every ms up to 1e18 s/m^2, and the same at half the step
     # (the energy error of the splitting scales with eps itself, so this tests the floor)
     longer = dict(signal="xi+eta", schedule=ramp_schedule(stop=EXTENDED_STOP))
-    ext = [
-        paper_config(
+
+    def extended(spp=None):
+        return paper_config(
             run={
                 "trajectories": 1,
                 "seed": seed,
@@ -62,8 +63,8 @@ def run(
             feedback=longer,
             output={"sample_interval": "10 us", "variables": ["energy"]},
         )
-        for spp in (None, 2 * _default_spp())
-    ]
+
+    ext = [extended(), extended(2 * _default_spp(extended()))]
     ds_x = run_to_file(ext[0], out / "fig4a_extended.nc", workers=workers, progress=progress)
     ds_h = run_to_file(
         ext[1], out / "fig4a_extended_halfstep.nc", workers=workers, progress=progress

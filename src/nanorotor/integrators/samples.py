@@ -1,0 +1,88 @@
+"""Compiled per-sample observables: energy and clip count in one pass over (n, L).
+
+The formulas are those of :func:`nanorotor.state.energy_vector` (epsilon without cancellation)
+and of the kernel's measured signal (``splitting._gvec``: q q' = L.(n x g)/I_x); tests check
+both against the numpy versions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.constants as sc
+from numba import njit
+
+from .splitting import _gvec
+
+__all__ = ["energy_and_clips"]
+
+
+@njit(cache=True)
+def _energy_clips(n, L, inv_ix, depth, c2, s2, inv_kb, code, det, chir2, out_e, out_clip):
+    N, S = n.shape[0], n.shape[1]
+    wpy = 1.0 if (code == 1 or code == 3) else 0.0
+    wpz = 1.0 if (code == 2 or code == 3) else 0.0
+    wxi = 1.0 if (code == 4 or code == 6) else 0.0
+    weta = 1.0 if (code == 5 or code == 6) else 0.0
+    for i in range(N):
+        count = 0
+        for s in range(S):
+            x, y, z = n[i, s, 0], n[i, s, 1], n[i, s, 2]
+            lx, ly, lz = L[i, s, 0], L[i, s, 1], L[i, s, 2]
+            cx = ly * z - lz * y
+            cy = lz * x - lx * z
+            cz = lx * y - ly * x
+            norm2 = x * x + y * y + z * z
+            total = (cx * cx + cy * cy + cz * cz) * (0.5 * inv_ix) + depth * (
+                (c2 - s2) * y * y + c2 * z * z
+            )
+            out_e[i, s] = total / norm2 * inv_kb
+            if code != 0:
+                gx, gy, gz = _gvec(x, y, z, wpy, wpz, wxi, weta, det)
+                qq = inv_ix * (
+                    lx * (y * gz - z * gy) + ly * (z * gx - x * gz) + lz * (x * gy - y * gx)
+                )
+                if 1.0 + chir2[s] * qq < 0.0:
+                    count += 1
+        out_clip[i] = count
+
+
+def energy_and_clips(
+    n: np.ndarray,
+    L: np.ndarray,
+    *,
+    inertia_perp: float,
+    depth: float,
+    ellipticity: float,
+    signal_code: int = 0,
+    detector_form=None,
+    chi_r2: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(epsilon (N, S) in K, clip counts (N,)) of samples n, L (N, S, 3).
+
+    The clip count is the number of samples with 1 + chi R^2 q q' < 0; ``chi_r2`` (S,) is
+    chi(t_s) R^2 (m^2 s/m^2 = s) and ``signal_code`` / ``detector_form`` select the signal as in
+    the splitting kernel (0: no feedback, no counting).
+    """
+    n = np.ascontiguousarray(n, dtype=np.float64)
+    L = np.ascontiguousarray(L, dtype=np.float64)
+    N, S = n.shape[0], n.shape[1]
+    det = np.zeros(11) if detector_form is None else np.asarray(detector_form, dtype=np.float64)
+    chir2 = np.zeros(S) if chi_r2 is None else np.ascontiguousarray(chi_r2, dtype=np.float64)
+    c2, s2 = np.cos(ellipticity) ** 2, np.sin(ellipticity) ** 2
+    out_e = np.empty((N, S))
+    out_clip = np.zeros(N, dtype=np.int64)
+    _energy_clips(
+        n,
+        L,
+        1.0 / inertia_perp,
+        depth,
+        c2,
+        s2,
+        1.0 / sc.k,
+        int(signal_code),
+        det,
+        chir2,
+        out_e,
+        out_clip,
+    )
+    return out_e, out_clip
