@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
 import scipy.constants as sc
+from scipy.integrate import solve_ivp
 
 from nanorotor.integrators.splitting import (
     STEPS_STRONG_FEEDBACK,

@@ -9,8 +9,8 @@ chunk file -> (all chunks) -> results file. Trajectory k's initial state depends
 from __future__ import annotations
 
 import json
-import multiprocessing
 import math
+import multiprocessing
 import os
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
