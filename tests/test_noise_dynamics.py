@@ -130,6 +130,33 @@ def test_high_vacuum_matches_noiseless():
     assert e_0.mean() < 0.8 * 602.5  # and the feedback did cool
 
 
+def test_shot_noise_with_feedback_matches_noiseless():
+    """Shot noise at the paper's power heats eps by 0.115 K/s (nanorotor info), nothing over 1 ms,
+    but it makes each trajectory's energy diffuse by ~sqrt(2 <eps> rate t) ~ 0.2 K. With feedback
+    on (chi = 1e8, p_y), noisy and noiseless runs of the same states must therefore agree in the
+    mean (4 SE of the difference) with a per-trajectory spread of that diffusive size (within a
+    factor 3). (Regression: a kernel variable shadowed R^2 in the shot-noise step and turned
+    every later feedback kick into NaN.)"""
+    noisy = parse_config(
+        {
+            "trap": {"angular_frequency": 2.19e6},
+            "feedback": {"signal": "py", "strength": 1e8},
+            "noise": {"shot_noise": True},
+            "run": {"trajectories": 100, "duration": "1 ms", "seed": 6},
+            "output": {"sample_interval": "0.5 ms", "variables": ["energy"]},
+        },
+        "t",
+    )
+    e_noisy = _final(noisy)
+    e_0 = _final(_cfg(0.0, "1e8 s/m^2", n=100))
+    assert np.all(np.isfinite(e_noisy))
+    diff = e_noisy - e_0
+    assert abs(diff.mean()) < 4 * diff.std(ddof=1) / math.sqrt(diff.size)
+    rate = noisy.system().shot_noise_heating_rate
+    expected = math.sqrt(2 * e_0.mean() * rate * 1e-3)
+    assert 1 / 3 < diff.std(ddof=1) / expected < 3
+
+
 @pytest.mark.parametrize(
     "env, words",
     [

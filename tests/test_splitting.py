@@ -10,6 +10,7 @@ import scipy.constants as sc
 from scipy.integrate import solve_ivp
 
 from nanorotor.integrators.splitting import (
+    MAX_DEFAULT_STEPS,
     STEPS_STRONG_FEEDBACK,
     STEPS_WEAK_FEEDBACK,
     choose_step,
@@ -199,8 +200,12 @@ def test_default_step_rule():
     """10 steps per period for weak feedback (kappa <= 0.015: chi <= 1e8 s/m^2 at 300 K for this
     dumbbell), 13 above; the cases of the accuracy test use both."""
     assert default_spp(0.0) == default_spp(1e7) == default_spp(1e8) == STEPS_WEAK_FEEDBACK
-    assert default_spp(1e9) == default_spp(1e12) == STEPS_STRONG_FEEDBACK
+    assert default_spp(1e9) == default_spp(3e8) == STEPS_STRONG_FEEDBACK
     assert default_spp(1e8, T=3000.0) == STEPS_STRONG_FEEDBACK
+    # beyond chi = 1e9 the modulation stiffens the trap: steps grow as sqrt(kappa), capped
+    kappa = 1e11 * R**2 * sc.k * 300.0 / (IX * OMEGA)
+    assert default_spp(1e11) == math.ceil(STEPS_STRONG_FEEDBACK * math.sqrt(kappa / 0.15))
+    assert 100 <= default_spp(1e11) <= 135 and default_spp(1e18) == MAX_DEFAULT_STEPS
     with pytest.raises(ValueError):
         steps_per_period_for(float("nan"))
 

@@ -18,11 +18,14 @@ The vector field is split into two exactly solvable flows (see docs/integrator.m
   during the kick, so the clip m = max(0, s) is exact as well: when s0 <= 0 the kick applies no
   torque (the laser is off and stays off for the whole sub-step).
 
-Both flows conserve |n| and L.n exactly. They are composed symmetrically (drift-kick-drift form with
-the trailing drift of a step merged into the leading drift of the next, which is exact because L is
-constant during a drift). The default is the 8th-order composition of Kahan & Li (1997),
-``kl8`` (15 Strang stages); the measured accuracy/cost curve that chose it is in docs/integrator.md
-and benchmarks/accuracy_vs_steps.py.
+Both flows conserve |n| and L.n exactly. They are composed symmetrically; a step that ends with a
+drift has it merged into the leading drift of the next (exact: L is constant during a drift), and
+a step that starts and ends with a kick (FSAL) has its last kick merged into the next step's first
+(exact: n is fixed during a kick and the kick flow is autonomous). The default, ``bm6k``, is the
+6th-order, 10-stage partitioned method of Blanes & Moan (2002) with the kick in the role of A (10
+kicks and 10 drifts per step after merging), at 10 steps per period for weak feedback and 13 for
+strong (``steps_per_period_for``); the measured accuracy/cost curves that chose it are in
+docs/integrator.md and benchmarks/accuracy_vs_steps.py.
 
 chi(t) is piecewise constant and is evaluated at the start time of each step (breakpoints are
 expected to lie on the step grid; a breakpoint within 1e-6 dt after a step start counts as at it).
@@ -197,9 +200,15 @@ DEFAULT_METHOD = "bm6k"
 #: WEAK_FEEDBACK_KAPPA (chi = 1e8 s/m^2 at 300 K for the paper's dumbbell) the first part
 #: dominates and 10 steps per period keep the worst relative energy error over 2 ms below
 #: ~4e-7; above it 13 steps keep it below 1e-6 (measured on 56 thermal states).
+#: Beyond STRONG_FEEDBACK_KAPPA (chi ~ 1.1e9 s/m^2 at 300 K) the modulation itself stiffens the trap
+#: (m up to ~1 + kappa eps/k_B T), so the step shrinks as 1/sqrt(kappa), up to MAX_DEFAULT_STEPS:
+#: at 760 Torr and chi = 1e11 (kappa = 13) the trapped mean energy converges only from ~50 steps
+#: per period (measured: 501, 477, 441, 449, 452 K at 13, 26, 52, 104, 208; SE 8 K).
 STEPS_WEAK_FEEDBACK: int = 10
 STEPS_STRONG_FEEDBACK: int = 13
 WEAK_FEEDBACK_KAPPA: float = 0.015
+STRONG_FEEDBACK_KAPPA: float = 0.15
+MAX_DEFAULT_STEPS: int = 256
 #: the default for an unknown or strong feedback (the safe choice)
 default_steps_per_period: int = STEPS_STRONG_FEEDBACK
 
@@ -208,7 +217,12 @@ def steps_per_period_for(kappa: float) -> int:
     """Default steps per libration period for the feedback scale kappa (see above)."""
     if not (kappa >= 0.0):
         raise ValueError(f"kappa must be >= 0, got {kappa!r}")
-    return STEPS_WEAK_FEEDBACK if kappa <= WEAK_FEEDBACK_KAPPA else STEPS_STRONG_FEEDBACK
+    if kappa <= WEAK_FEEDBACK_KAPPA:
+        return STEPS_WEAK_FEEDBACK
+    if kappa <= STRONG_FEEDBACK_KAPPA:
+        return STEPS_STRONG_FEEDBACK
+    scaled = STEPS_STRONG_FEEDBACK * math.sqrt(kappa / STRONG_FEEDBACK_KAPPA)
+    return min(MAX_DEFAULT_STEPS, math.ceil(scaled - 1e-9))
 
 
 def method_coefficients(method: str) -> tuple[np.ndarray, np.ndarray]:
@@ -390,6 +404,68 @@ def _kick_series(x, y, z, lx, ly, lz, gx, gy, gz, a2c2, a2s2, fb, tk, shift, m_l
     return lx + tx * f, ly + ty * f, lz + tz * f, xx
 
 
+@njit(cache=True, fastmath=_FM, inline="always")
+def _noise_step(nx, ny, nz, Lx, Ly, Lz, st, spare, has, W, use_gas, use_shot, ou, shot):
+    """Gas and shot noise over one (sub)step, for the W lanes: both kick L by a Gaussian in the
+    plane perpendicular to n (n.D_shot.n = 0), the gas also L.n (exact Ornstein-Uhlenbeck step,
+    ou = (e_perp, s_perp, e_par, s_par)). Their in-plane covariance s_perp^2 I + C_shot is drawn
+    with a 2 x 2 Cholesky factor, so a call costs 3 normals (docs/integrator.md). Scalar code:
+    log/sqrt in the normals."""
+    for l in range(W):
+        x = nx[l]
+        y = ny[l]
+        z = nz[l]
+        # orthonormal e1, e2 spanning the plane perpendicular to n
+        if abs(z) < 0.9:  # e1 = z x n / |z x n|
+            e1x, e1y, e1z = -y, x, 0.0
+        else:  # e1 = y x n / |y x n|
+            e1x, e1y, e1z = z, 0.0, -x
+        r = 1.0 / math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
+        e1x *= r
+        e1y *= r
+        e1z *= r
+        e2x = y * e1z - z * e1y
+        e2y = z * e1x - x * e1z
+        e2z = x * e1y - y * e1x
+        c11 = 0.0
+        c12 = 0.0
+        c22 = 0.0
+        if use_gas:
+            c11 = ou[1] * ou[1]
+            c22 = c11
+        if use_shot:
+            # C = sigma^2 [(ar^2 + ai^2) I + (R.e_a)(R.e_b) + (J.e_a)(J.e_b)],
+            # R = Re(E x n) = E0 (0, -c n_z, c n_y), J = Im(E x n)
+            # = E0 (s n_z, 0, -s n_x), ar = E0 c n_x, ai = E0 s n_y
+            ar = shot[1] * x
+            ai = shot[2] * y
+            # (names re1, re2: r2 is the kernel's R^2 argument)
+            re1 = shot[1] * (-z * e1y + y * e1z)
+            re2 = shot[1] * (-z * e2y + y * e2z)
+            im1 = shot[2] * (z * e1x - x * e1z)
+            im2 = shot[2] * (z * e2x - x * e2z)
+            sig2 = shot[0] * shot[0]
+            aa = ar * ar + ai * ai
+            c11 += sig2 * (aa + re1 * re1 + im1 * im1)
+            c22 += sig2 * (aa + re2 * re2 + im2 * im2)
+            c12 += sig2 * (re1 * re2 + im1 * im2)
+        l11 = math.sqrt(c11)
+        l21 = c12 / l11 if l11 > 0.0 else 0.0
+        l22 = math.sqrt(max(c22 - l21 * l21, 0.0))
+        g1, g2 = _normal_pair(st, l)
+        d1 = l11 * g1
+        d2 = l21 * g1 + l22 * g2
+        ln = Lx[l] * x + Ly[l] * y + Lz[l] * z
+        if use_gas:
+            lpar = ou[2] * ln + ou[3] * _normal(st, spare, has, l)
+            Lx[l] = ou[0] * (Lx[l] - ln * x) + lpar * x
+            Ly[l] = ou[0] * (Ly[l] - ln * y) + lpar * y
+            Lz[l] = ou[0] * (Lz[l] - ln * z) + lpar * z
+        Lx[l] += d1 * e1x + d2 * e2x
+        Ly[l] += d1 * e1y + d2 * e2y
+        Lz[l] += d1 * e1z + d2 * e2z
+
+
 #: rotation angles p with p^2 below this use the series of _rotate_series (p < 1/4 rad; at
 #: 300 K and 10 steps per period p is ~0.03); larger ones are redone with sin/cos (_drift)
 SERIES_P2 = 0.0625
@@ -466,6 +542,8 @@ def _splitting_kernel(
     noise,
     ou,
     shot,
+    ou_half,
+    shot_half,
     rng,
     det_sigma,
     delay,
@@ -574,6 +652,23 @@ def _splitting_kernel(
                 merge = fsal and not last
                 if merge and j + 1 < nchi:
                     merge = chi_times[j + 1] > t + dt + 1e-6 * dt
+                if noise != 0 and _k == 0:
+                    _noise_step(
+                        nx,
+                        ny,
+                        nz,
+                        Lx,
+                        Ly,
+                        Lz,
+                        st,
+                        spare,
+                        has,
+                        W,
+                        use_gas,
+                        use_shot,
+                        ou_half,
+                        shot_half,
+                    )
                 if use_det:
                     for l in range(W):
                         eta[l] = det_sigma * _normal(st, spare, has, l)
@@ -678,71 +773,45 @@ def _splitting_kernel(
                             Ly[l] += z * fx * tk
                             Lz[l] += (x * fy - y * fx) * tk
                         continue
-                    if not use_detq:  # ideal signal: g(n) inline
-                        for l in range(W):
-                            lx = Lx[l]
-                            ly = Ly[l]
-                            lz = Lz[l]
-                            ox[l] = lx
-                            oy[l] = ly
-                            oz[l] = lz
-                            x = nx[l]
-                            y = ny[l]
-                            z = nz[l]
-                            if xi_family:  # g = (0, w_xi n_y, w_eta n_z)
-                                gx, gy, gz = 0.0, wxi * y, weta * z
-                            else:
-                                gx, gy, gz = _g_ideal(x, y, z, wpy, wpz, wxi, weta)
-                            Lx[l], Ly[l], Lz[l], xx = _kick_series(
-                                x,
-                                y,
-                                z,
-                                lx,
-                                ly,
-                                lz,
-                                gx,
-                                gy,
-                                gz,
-                                a2c2,
-                                a2s2,
-                                fb,
-                                tk,
-                                chir2 * eta[l],
-                                m_lo,
-                                m_hi,
-                            )
-                            xa[l] = xx
-                            wide |= abs(xx) >= 1e-2
-                    else:  # detector signal: g(n) first, in its own loop (vectorises)
+                    if use_detq:  # detector signal: g(n) first, in its own loop
                         for l in range(W):
                             gxa[l], gya[l], gza[l] = _g_detector(nx[l], ny[l], nz[l], det)
-                        for l in range(W):
-                            lx = Lx[l]
-                            ly = Ly[l]
-                            lz = Lz[l]
-                            ox[l] = lx
-                            oy[l] = ly
-                            oz[l] = lz
-                            Lx[l], Ly[l], Lz[l], xx = _kick_series(
-                                nx[l],
-                                ny[l],
-                                nz[l],
-                                lx,
-                                ly,
-                                lz,
-                                gxa[l],
-                                gya[l],
-                                gza[l],
-                                a2c2,
-                                a2s2,
-                                fb,
-                                tk,
-                                chir2 * eta[l],
-                                m_lo,
-                                m_hi,
-                            )
-                            xa[l] = xx
-                            wide |= abs(xx) >= 1e-2
+                    for l in range(W):
+                        lx = Lx[l]
+                        ly = Ly[l]
+                        lz = Lz[l]
+                        ox[l] = lx
+                        oy[l] = ly
+                        oz[l] = lz
+                        x = nx[l]
+                        y = ny[l]
+                        z = nz[l]
+                        if use_detq:
+                            gx, gy, gz = gxa[l], gya[l], gza[l]
+                        elif xi_family:  # g = (0, w_xi n_y, w_eta n_z)
+                            gx, gy, gz = 0.0, wxi * y, weta * z
+                        else:
+                            gx, gy, gz = _g_ideal(x, y, z, wpy, wpz, wxi, weta)
+                        Lx[l], Ly[l], Lz[l], xx = _kick_series(
+                            x,
+                            y,
+                            z,
+                            lx,
+                            ly,
+                            lz,
+                            gx,
+                            gy,
+                            gz,
+                            a2c2,
+                            a2s2,
+                            fb,
+                            tk,
+                            chir2 * eta[l],
+                            m_lo,
+                            m_hi,
+                        )
+                        xa[l] = xx
+                        wide |= abs(xx) >= 1e-2
                     if wide:
                         for l in range(W):
                             if abs(xa[l]) >= 1e-2:
@@ -765,62 +834,26 @@ def _splitting_kernel(
                                 )
                 step += 1
                 if noise != 0:
-                    # Gas and shot noise together: both kick L by a Gaussian in the plane
-                    # perpendicular to n (n.D_shot.n = 0), the gas also L.n. Their in-plane
-                    # covariance s_perp^2 I + C_shot is drawn with a 2 x 2 Cholesky factor, so a
-                    # step costs 3 normals (docs/integrator.md). Scalar: log/sqrt/sin/cos.
-                    for l in range(W):
-                        x = nx[l]
-                        y = ny[l]
-                        z = nz[l]
-                        # orthonormal e1, e2 spanning the plane perpendicular to n
-                        if abs(z) < 0.9:  # e1 = z x n / |z x n|
-                            e1x, e1y, e1z = -y, x, 0.0
-                        else:  # e1 = y x n / |y x n|
-                            e1x, e1y, e1z = z, 0.0, -x
-                        r = 1.0 / math.sqrt(e1x * e1x + e1y * e1y + e1z * e1z)
-                        e1x *= r
-                        e1y *= r
-                        e1z *= r
-                        e2x = y * e1z - z * e1y
-                        e2y = z * e1x - x * e1z
-                        e2z = x * e1y - y * e1x
-                        c11 = 0.0
-                        c12 = 0.0
-                        c22 = 0.0
-                        if use_gas:
-                            c11 = ou[1] * ou[1]
-                            c22 = c11
-                        if use_shot:
-                            # C = sigma^2 [(ar^2 + ai^2) I + (R.e_a)(R.e_b) + (J.e_a)(J.e_b)],
-                            # R = Re(E x n) = E0 (0, -c n_z, c n_y), J = Im(E x n)
-                            # = E0 (s n_z, 0, -s n_x), ar = E0 c n_x, ai = E0 s n_y
-                            ar = shot[1] * x
-                            ai = shot[2] * y
-                            r1 = shot[1] * (-z * e1y + y * e1z)
-                            r2 = shot[1] * (-z * e2y + y * e2z)
-                            j1 = shot[2] * (z * e1x - x * e1z)
-                            j2 = shot[2] * (z * e2x - x * e2z)
-                            s2 = shot[0] * shot[0]
-                            aa = ar * ar + ai * ai
-                            c11 += s2 * (aa + r1 * r1 + j1 * j1)
-                            c22 += s2 * (aa + r2 * r2 + j2 * j2)
-                            c12 += s2 * (r1 * r2 + j1 * j2)
-                        l11 = math.sqrt(c11)
-                        l21 = c12 / l11 if l11 > 0.0 else 0.0
-                        l22 = math.sqrt(max(c22 - l21 * l21, 0.0))
-                        g1, g2 = _normal_pair(st, l)
-                        d1 = l11 * g1
-                        d2 = l21 * g1 + l22 * g2
-                        ln = Lx[l] * x + Ly[l] * y + Lz[l] * z
-                        if use_gas:
-                            lpar = ou[2] * ln + ou[3] * _normal(st, spare, has, l)
-                            Lx[l] = ou[0] * (Lx[l] - ln * x) + lpar * x
-                            Ly[l] = ou[0] * (Ly[l] - ln * y) + lpar * y
-                            Lz[l] = ou[0] * (Lz[l] - ln * z) + lpar * z
-                        Lx[l] += d1 * e1x + d2 * e2x
-                        Ly[l] += d1 * e1y + d2 * e2y
-                        Lz[l] += d1 * e1z + d2 * e2z
+                    # symmetric (Strang) placement: half a noise step before the first and after
+                    # the last deterministic step of each sample, a full one (two merged halves,
+                    # exact: n is fixed between them) between steps
+                    half = _k == sps - 1
+                    _noise_step(
+                        nx,
+                        ny,
+                        nz,
+                        Lx,
+                        Ly,
+                        Lz,
+                        st,
+                        spare,
+                        has,
+                        W,
+                        use_gas,
+                        use_shot,
+                        ou_half if half else ou,
+                        shot_half if half else shot,
+                    )
             for l in range(W):
                 x = nx[l]
                 y = ny[l]
@@ -1008,7 +1041,8 @@ def integrate_ensemble(
     """Integrate N rotors; returns (n, L) samples, each (N, n_samples, 3).
 
     Sample 0 is the initial state (at time ``t0``); sample j is at t0 + j steps_per_sample dt.
-    ``order`` picks a composition (2: strang, 4: bm4, 6: kl6, 8: kl8 = default); ``method``
+    ``method`` (default ``DEFAULT_METHOD`` = bm6k) or ``order`` (2: strang, 4: bm4, 6: bm6k,
+    8: kl8) picks the composition; ``method``
     (a key of ``METHODS``, or ``"rk4"`` for the non-geometric comparison) overrides it. ``t0`` is
     the time of the initial state, so a run can be continued in chunks: chi(t) is looked up at
     t0 + k dt. ``inertia_axial`` is not needed by the equations of motion in vector form (L.n is
@@ -1089,20 +1123,27 @@ def integrate_ensemble(
     g_perp, g_par = (float(v) for v in gas_damping)
     if g_perp < 0 or g_par < 0 or gas_kT < 0:
         raise ValueError("gas damping rates and gas_kT must be >= 0")
-    ou = np.ones(4)
-    if g_perp > 0 or g_par > 0:
-        e_perp, e_par = math.exp(-g_perp * dt), math.exp(-g_par * dt)
-        ou = np.array(
+
+    def ou_params(h: float) -> np.ndarray:
+        """(e_perp, s_perp, e_par, s_par) of the exact OU step of length h."""
+        if not (g_perp > 0 or g_par > 0):
+            return np.array([1.0, 0.0, 1.0, 0.0])
+        return np.array(
             [
-                e_perp,
-                math.sqrt(inertia_perp * gas_kT * -math.expm1(-2 * g_perp * dt)),
-                e_par,
-                math.sqrt(inertia_axial * gas_kT * -math.expm1(-2 * g_par * dt)),
+                math.exp(-g_perp * h),
+                math.sqrt(inertia_perp * gas_kT * -math.expm1(-2 * g_perp * h)),
+                math.exp(-g_par * h),
+                math.sqrt(inertia_axial * gas_kT * -math.expm1(-2 * g_par * h)),
             ]
         )
-    shot = np.array(
-        [float(shot_noise[0]) * math.sqrt(dt), float(shot_noise[1]), float(shot_noise[2])]
-    )
+
+    def shot_params(h: float) -> np.ndarray:
+        return np.array(
+            [float(shot_noise[0]) * math.sqrt(h), float(shot_noise[1]), float(shot_noise[2])]
+        )
+
+    ou, shot = ou_params(dt), shot_params(dt)
+    ou_half, shot_half = ou_params(0.5 * dt), shot_params(0.5 * dt)
     noise = int(ou[0] < 1.0 or shot[0] > 0.0)
     det = np.zeros(11)
     if detector_form is not None:
@@ -1143,6 +1184,8 @@ def integrate_ensemble(
             noise,
             ou,
             shot,
+            ou_half,
+            shot_half,
             rng_state,
             det_sigma,
             delay_steps,

@@ -58,8 +58,11 @@ def run(out: Path, trajectories: int = 1000, seed: int = 1, workers=None, progre
     s.add(
         "1e-7 Torr minus noiseless, mean per trajectory",
         float(diff.mean()),
+        float(diff.std(ddof=1) / np.sqrt(diff.size)),
+        paper=0.0,
         unit="K",
-        note="same initial states",
+        note="same initial states; the noise makes each trajectory diffuse "
+        f"(spread {diff.std(ddof=1):.3g} K, median {np.median(diff):.3g} K)",
     )
     means, sems = [], []
     for chi in CHIS_ATM:
