@@ -773,45 +773,71 @@ def _splitting_kernel(
                             Ly[l] += z * fx * tk
                             Lz[l] += (x * fy - y * fx) * tk
                         continue
-                    if use_detq:  # detector signal: g(n) first, in its own loop
+                    if not use_detq:  # ideal signal: g(n) inline
+                        for l in range(W):
+                            lx = Lx[l]
+                            ly = Ly[l]
+                            lz = Lz[l]
+                            ox[l] = lx
+                            oy[l] = ly
+                            oz[l] = lz
+                            x = nx[l]
+                            y = ny[l]
+                            z = nz[l]
+                            if xi_family:  # g = (0, w_xi n_y, w_eta n_z)
+                                gx, gy, gz = 0.0, wxi * y, weta * z
+                            else:
+                                gx, gy, gz = _g_ideal(x, y, z, wpy, wpz, wxi, weta)
+                            Lx[l], Ly[l], Lz[l], xx = _kick_series(
+                                x,
+                                y,
+                                z,
+                                lx,
+                                ly,
+                                lz,
+                                gx,
+                                gy,
+                                gz,
+                                a2c2,
+                                a2s2,
+                                fb,
+                                tk,
+                                chir2 * eta[l],
+                                m_lo,
+                                m_hi,
+                            )
+                            xa[l] = xx
+                            wide |= abs(xx) >= 1e-2
+                    else:  # detector signal: g(n) first, in its own loop (vectorises)
                         for l in range(W):
                             gxa[l], gya[l], gza[l] = _g_detector(nx[l], ny[l], nz[l], det)
-                    for l in range(W):
-                        lx = Lx[l]
-                        ly = Ly[l]
-                        lz = Lz[l]
-                        ox[l] = lx
-                        oy[l] = ly
-                        oz[l] = lz
-                        x = nx[l]
-                        y = ny[l]
-                        z = nz[l]
-                        if use_detq:
-                            gx, gy, gz = gxa[l], gya[l], gza[l]
-                        elif xi_family:  # g = (0, w_xi n_y, w_eta n_z)
-                            gx, gy, gz = 0.0, wxi * y, weta * z
-                        else:
-                            gx, gy, gz = _g_ideal(x, y, z, wpy, wpz, wxi, weta)
-                        Lx[l], Ly[l], Lz[l], xx = _kick_series(
-                            x,
-                            y,
-                            z,
-                            lx,
-                            ly,
-                            lz,
-                            gx,
-                            gy,
-                            gz,
-                            a2c2,
-                            a2s2,
-                            fb,
-                            tk,
-                            chir2 * eta[l],
-                            m_lo,
-                            m_hi,
-                        )
-                        xa[l] = xx
-                        wide |= abs(xx) >= 1e-2
+                        for l in range(W):
+                            lx = Lx[l]
+                            ly = Ly[l]
+                            lz = Lz[l]
+                            ox[l] = lx
+                            oy[l] = ly
+                            oz[l] = lz
+                            Lx[l], Ly[l], Lz[l], xx = _kick_series(
+                                nx[l],
+                                ny[l],
+                                nz[l],
+                                lx,
+                                ly,
+                                lz,
+                                gxa[l],
+                                gya[l],
+                                gza[l],
+                                a2c2,
+                                a2s2,
+                                fb,
+                                tk,
+                                chir2 * eta[l],
+                                m_lo,
+                                m_hi,
+                            )
+                            xa[l] = xx
+                            wide |= abs(xx) >= 1e-2
                     if wide:
                         for l in range(W):
                             if abs(xa[l]) >= 1e-2:
@@ -1049,7 +1075,8 @@ def integrate_ensemble(
     conserved and carries the spin); it is used by the gas noise.
 
     Noise (docs/noise.md): ``gas_damping`` = (Gamma_perp, Gamma_par) (1/s) with the gas at
-    ``gas_kT`` (J) adds an exact Ornstein-Uhlenbeck step of L (n fixed) after every step;
+    ``gas_kT`` (J) adds exact Ornstein-Uhlenbeck steps of L (n fixed), placed symmetrically (half
+    before the first and after the last step of each sample, full ones between steps);
     ``shot_noise`` = (sqrt(2 K) (alpha_z - alpha_x), E0 cos th, E0 sin th), K = hbar k^3/(24 pi
     eps0), adds the photon-recoil kick. ``rng_state`` (N, 4) uint64 xoshiro256+ states (one
     stream per trajectory) is required with noise and advanced in place.
