@@ -15,22 +15,15 @@ import numpy as np
 
 from nanorotor.ensemble import initial_states, integrate_states
 from nanorotor.integrators.fast import default_steps_per_period
-from nanorotor.integrators.samples import energy_and_clips
 from nanorotor.reproduce.common import THETA_ELLIPTICAL, paper_config
+from nanorotor.state import energy_vector
 
 
 def final_energy(cfg) -> float:
     sy = cfg.system()
     st = initial_states(cfg, sy, np.arange(cfg.run.trajectories))
-    times = cfg.sample_times()
-    n, L = integrate_states(cfg, sy, st, times)
-    e, _ = energy_and_clips(
-        n[:, -1:],
-        L[:, -1:],
-        inertia_perp=sy.inertia_perp,
-        depth=sy.depth,
-        ellipticity=sy.ellipticity,
-    )
+    n, L = integrate_states(cfg, sy, st, cfg.sample_times())
+    e = energy_vector(n[:, -1], L[:, -1], sy.inertia_perp, sy.depth, sy.ellipticity)
     return float(e.mean())
 
 

@@ -223,6 +223,25 @@ def test_feedback_scale_of_the_paper_system():
     assert feedback_scale(System(trap=Trap(angular_frequency=OMEGA))) == 0.0
 
 
+def test_default_step_for_very_strong_feedback():
+    """chi = 1e11 s/m^2 (kappa = 13): the modulation stiffens the trap, so the default step
+    shrinks as 1/sqrt(kappa) (122 steps per period). Against DOP853 over 0.1 ms: 6e-6 relative at
+    the default (tolerance 1e-5), while 13 steps per period, the default for kappa <= 0.15, is
+    off by more than 1 % (it is unstable here)."""
+    n0, L0 = thermal_states(4, theta=TH_ELL, seed=31)
+    t = np.arange(0, 11) * 1e-5
+    rn, rL = reference(n0, L0, t, TH_ELL, [6] * 4, [1e11] * 4)
+    eref = eps(rn, rL, TH_ELL)
+    errors = []
+    for spp in (None, STEPS_STRONG_FEEDBACK):
+        with np.errstate(all="ignore"):
+            ns, Ls = run(n0, L0, TH_ELL, 6, 1e11, 1e-4, 1e-5, spp=spp)
+            err = np.abs(eps(ns, Ls, TH_ELL) / eref - 1)
+        errors.append(np.max(np.where(np.isfinite(err), err, np.inf)))
+    assert errors[0] < 1e-5, errors
+    assert errors[1] > 1e-2, errors
+
+
 @pytest.mark.parametrize("method", ["bm6k", "rkn6"])
 def test_fsal_kick_merging_is_exact(method):
     """Methods whose step starts and ends with a kick merge the last kick of a step into the
@@ -306,7 +325,7 @@ def test_modulation_limit_is_applied():
     nr, Lr = integrate_reference_sde(s, n0, L0, t, seed=0, indices=[0], steps_per_period=2000)
     nd = np.cross(Lf[0], nf[0]) / IX
     m = 1 + 3e10 * R**2 * nf[0, :, 1] * nd[:, 1]
-    assert np.mean((m < 0.5) | (m > 1.5)) > 0.15  # a fifth of the time outside the band
+    assert np.mean((m < 0.5) | (m > 1.5)) > 0.2
     ef = energy_vector(nf[0, -1], Lf[0, -1], s.inertia_perp, s.depth, 0.0)
     er = energy_vector(nr[0, -1], Lr[0, -1], s.inertia_perp, s.depth, 0.0)
     assert abs(ef / er - 1) < 1e-4

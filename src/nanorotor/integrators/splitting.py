@@ -263,51 +263,19 @@ _FM = True  # fastmath: the flows have no cancellation-sensitive code paths
 
 @njit(cache=True, fastmath=_FM, inline="always")
 def _drift(nx, ny, nz, Lx, Ly, Lz, c):
-    """Rotate n about L by the angle |L| c (c = h / I_x): exact free motion."""
+    """Rotate n about L by the angle |L| c (c = h / I_x): exact free motion (scalar, any angle)."""
     ux = Lx * c
     uy = Ly * c
     uz = Lz * c
     p2 = ux * ux + uy * uy + uz * uz
     if p2 < SERIES_P2:
-        # sin(p)/p and (1 - cos p)/p^2 by their Taylor series in p^2 (error < 1e-17 for p < 1/4)
-        s1 = 1.0 + p2 * (
-            -1.0 / 6.0
-            + p2
-            * (
-                1.0 / 120.0
-                + p2
-                * (
-                    -1.0 / 5040.0
-                    + p2 * (1.0 / 362880.0 + p2 * (-1.0 / 39916800.0 + p2 / 6227020800.0))
-                )
-            )
-        )
-        s2 = 0.5 + p2 * (
-            -1.0 / 24.0
-            + p2
-            * (
-                1.0 / 720.0
-                + p2
-                * (
-                    -1.0 / 40320.0
-                    + p2 * (1.0 / 3628800.0 + p2 * (-1.0 / 479001600.0 + p2 / 87178291200.0))
-                )
-            )
-        )
+        s1, s2 = _rotation_factors_series(p2)
     else:
         p = math.sqrt(p2)
         s1 = math.sin(p) / p
         sh = math.sin(0.5 * p)
         s2 = 2.0 * sh * sh / p2
-    # n + s1 (u x n) + s2 u x (u x n),  u x (u x n) = u (u.n) - n p2
-    cx = uy * nz - uz * ny
-    cy = uz * nx - ux * nz
-    cz = ux * ny - uy * nx
-    un = ux * nx + uy * ny + uz * nz
-    nx2 = nx + s1 * cx + s2 * (ux * un - nx * p2)
-    ny2 = ny + s1 * cy + s2 * (uy * un - ny * p2)
-    nz2 = nz + s1 * cz + s2 * (uz * un - nz * p2)
-    return nx2, ny2, nz2
+    return _rodrigues(nx, ny, nz, ux, uy, uz, p2, s1, s2)
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
@@ -349,9 +317,9 @@ def _gvec(x, y, z, wpy, wpz, wxi, weta, det):
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
-def _rotate_series(x, y, z, ux, uy, uz, p2):
-    """n rotated about u by |u| = sqrt(p2), p2 < SERIES_P2 (Rodrigues, sin p/p and (1 - cos p)/p^2
-    by their Taylor series; error < 1e-17): n + s1 (u x n) + s2 (u (u.n) - n p2)."""
+def _rotation_factors_series(p2):
+    """(sin p / p, (1 - cos p) / p^2) by their Taylor series in p2 = p^2 (error < 1e-17 for
+    p2 < SERIES_P2, i.e. p < 1/4)."""
     s1 = 1.0 + p2 * (
         -1.0 / 6.0
         + p2
@@ -373,6 +341,13 @@ def _rotate_series(x, y, z, ux, uy, uz, p2):
             )
         )
     )
+    return s1, s2
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _rodrigues(x, y, z, ux, uy, uz, p2, s1, s2):
+    """n rotated about u (|u|^2 = p2) given s1 = sin p / p, s2 = (1 - cos p)/p^2:
+    n + s1 (u x n) + s2 (u (u.n) - n p2)."""
     cx = uy * z - uz * y
     cy = uz * x - ux * z
     cz = ux * y - uy * x
@@ -382,6 +357,13 @@ def _rotate_series(x, y, z, ux, uy, uz, p2):
         y + s1 * cy + s2 * (uy * un - y * p2),
         z + s1 * cz + s2 * (uz * un - z * p2),
     )
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _rotate_series(x, y, z, ux, uy, uz, p2):
+    """n rotated about u by |u| = sqrt(p2) < 1/4 (the kernel's common path)."""
+    s1, s2 = _rotation_factors_series(p2)
+    return _rodrigues(x, y, z, ux, uy, uz, p2, s1, s2)
 
 
 @njit(cache=True, fastmath=_FM, inline="always")
