@@ -65,8 +65,11 @@ class EulerStates:
 _FIELDS = ("alpha", "beta", "gamma", "alpha_dot", "beta_dot", "omega3")
 
 
-def _sample_one(system: System, rng: np.random.Generator, kT: float) -> tuple[float, ...]:
-    A, th, Umin = system.depth, system.ellipticity, system.potential_minimum
+def _sample_one(
+    rng: np.random.Generator, kT: float, A: float, th: float, Umin: float, sx: float, sz: float
+) -> tuple[float, ...]:
+    """One Boltzmann state: depth A (J), ellipticity th, potential minimum Umin (J), rate scales
+    sx = sqrt(kT / I_x), sz = sqrt(kT / I_z) (rad/s)."""
     while True:
         v = rng.standard_normal((_BATCH, 3))
         v /= np.linalg.norm(v, axis=1)[:, None]
@@ -76,8 +79,8 @@ def _sample_one(system: System, rng: np.random.Generator, kT: float) -> tuple[fl
             n = v[hits[0]]
             break
     alpha, beta = angles_from_axis(n)
-    w1, w2 = rng.standard_normal(2) * np.sqrt(kT / system.inertia_perp)
-    w3 = rng.standard_normal() * np.sqrt(kT / system.inertia_axial)
+    w1, w2 = rng.standard_normal(2) * sx
+    w3 = rng.standard_normal() * sz
     gamma = rng.uniform(0.0, 2.0 * np.pi)
     ad, bd = angle_rates_from_body(beta, gamma, w1, w2)
     return float(alpha), float(beta), float(gamma), float(ad), float(bd), float(w3)
@@ -90,8 +93,16 @@ def thermal_states(
     T = system.temperature if temperature is None else temperature
     kT = sc.k * T
     idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
+    # the system's derived quantities once, not per trajectory (they are computed properties)
+    consts = (
+        system.depth,
+        system.ellipticity,
+        system.potential_minimum,
+        np.sqrt(kT / system.inertia_perp),
+        np.sqrt(kT / system.inertia_axial),
+    )
     rows = [
-        _sample_one(system, np.random.default_rng((int(seed), STREAM_INITIAL, int(k))), kT)
+        _sample_one(np.random.default_rng((int(seed), STREAM_INITIAL, int(k))), kT, *consts)
         for k in idx
     ]
     cols = np.array(rows, dtype=float).reshape(len(idx), 6).T
