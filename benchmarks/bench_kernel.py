@@ -17,25 +17,27 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(__file__))
-from accuracy_vs_steps import OMEGA, energy, run, thermal_states  # noqa: E402
+from accuracy_vs_steps import OMEGA, energy, run, states, system  # noqa: E402
 
-from nanorotor.integrators.splitting import DEFAULT_METHOD, default_steps_per_period  # noqa: E402
+from nanorotor.integrators.fast import default_steps_per_period  # noqa: E402
+from nanorotor.integrators.splitting import DEFAULT_METHOD  # noqa: E402
 
 
 def main():
     n_speed = int(sys.argv[1]) if len(sys.argv) > 1 else 12000
     n_drift = int(sys.argv[2]) if len(sys.argv) > 2 else 1000
     theta, t_end, sample = 4 * math.pi / 32, 80e-3, 1e-5
-    spp = default_steps_per_period
+    fig3d, free = system(theta, "xi+eta", 1e7), system(theta)
+    spp = default_steps_per_period(fig3d)
     print(f"method {DEFAULT_METHOD}, {spp} steps/period, {os.cpu_count()} CPUs", flush=True)
-    n0, L0 = thermal_states(8, theta=theta, seed=0)
-    run(DEFAULT_METHOD, spp, n0, L0, theta, 6, 1e7, 1e-4, sample)  # compile / load cache
+    _st, n0, L0 = states(fig3d, 8, 0)
+    run(DEFAULT_METHOD, spp, fig3d, n0, L0, 1e-4, sample)  # compile / load cache
     if n_drift > 0:
-        n0, L0 = thermal_states(n_drift, theta=theta, seed=1)
+        _st, n0, L0 = states(free, n_drift, 1)
         t1 = time.perf_counter()
-        ns, Ls = run(DEFAULT_METHOD, spp, n0, L0, theta, 0, 0.0, t_end, 1e-4)
+        ns, Ls = run(DEFAULT_METHOD, default_steps_per_period(free), free, n0, L0, t_end, 1e-4)
         el = time.perf_counter() - t1
-        E = energy(ns, Ls, theta).mean(axis=0)
+        E = energy(free, ns, Ls).mean(axis=0)
         drift = (E[-10:].mean() - E[:10].mean()) / E[:10].mean()
         print(
             f"drift: N={n_drift} x 80 ms, no feedback: mean-energy change {drift:.2e} "
@@ -43,9 +45,9 @@ def main():
             flush=True,
         )
     if n_speed > 0:
-        n0, L0 = thermal_states(n_speed, theta=theta, seed=2)
+        _st, n0, L0 = states(fig3d, n_speed, 2)
         t1 = time.perf_counter()
-        ns, Ls = run(DEFAULT_METHOD, spp, n0, L0, theta, 6, 1e7, t_end, sample)
+        ns, Ls = run(DEFAULT_METHOD, spp, fig3d, n0, L0, t_end, sample)
         el = time.perf_counter() - t1
         periods = n_speed * t_end * OMEGA / (2 * math.pi)
         print(
@@ -53,7 +55,7 @@ def main():
             f"{periods / el:.3g} trajectory-periods/s ({el / periods * 1e9:.0f} ns each); "
             f"12000 x 80 ms would take "
             f"{12000 * t_end * OMEGA / (2 * math.pi) / (periods / el):.0f} s"
-            f"; final mean eps {energy(ns[:, -1], Ls[:, -1], theta).mean():.2f} K",
+            f"; final mean eps {energy(fig3d, ns[:, -1], Ls[:, -1]).mean():.2f} K",
             flush=True,
         )
 

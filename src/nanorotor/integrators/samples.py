@@ -9,21 +9,21 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.constants as sc
-from numba import njit
+from numba import njit, prange
 
 from .splitting import _gvec
 
 __all__ = ["energy_and_clips"]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _energy_clips(n, L, inv_ix, depth, c2, s2, inv_kb, code, det, chir2, out_e, out_clip):
     N, S = n.shape[0], n.shape[1]
     wpy = 1.0 if (code == 1 or code == 3) else 0.0
     wpz = 1.0 if (code == 2 or code == 3) else 0.0
     wxi = 1.0 if (code == 4 or code == 6) else 0.0
     weta = 1.0 if (code == 5 or code == 6) else 0.0
-    for i in range(N):
+    for i in prange(N):  # trajectories are independent: the same numbers on any threads
         count = 0
         for s in range(S):
             x, y, z = n[i, s, 0], n[i, s, 1], n[i, s, 2]

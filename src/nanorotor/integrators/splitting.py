@@ -451,7 +451,7 @@ def _noise_step(nx, ny, nz, Lx, Ly, Lz, st, spare, has, W, use_gas, use_shot, ou
 #: rotation angles p with p^2 below this use the series of _rotate_series (p < 1/4 rad; at
 #: 300 K and 10 steps per period p is ~0.03); larger ones are redone with sin/cos (_drift)
 SERIES_P2 = 0.0625
-_LANES = 32  # trajectories per block: two AVX-512 registers of doubles per quantity
+_LANES = 32  # trajectories per block: four 512-bit (eight 256-bit) registers per quantity
 _FMV = {"contract", "nsz", "arcp"}  # no reassociation: lane results do not depend on neighbours
 
 
