@@ -1,6 +1,6 @@
 """End-to-end performance of the fast engine (issue 3) and the cost of noise (issue 4).
 
-    python benchmarks/bench_engine.py [--quick]
+    python benchmarks/bench_engine.py [--quick] [--fig3d-only]
 
 1. The Fig. 3(d) workload through `run_ensemble` (12,000 thermal trajectories, 80 ms,
    theta = 4 pi/32, signal xi+eta, chi = 1e7 s/m^2, samples every 10 us, energy written to
@@ -29,6 +29,7 @@ from nanorotor.models.vector import make_rhs
 from nanorotor.reproduce.common import THETA_ELLIPTICAL, paper_config
 
 QUICK = "--quick" in sys.argv
+FIG3D_ONLY = "--fig3d-only" in sys.argv  # sections 1 and 2 only
 CORES = len(os.sched_getaffinity(0))
 
 
@@ -101,6 +102,8 @@ def main() -> None:
     print(f"| scipy solve_ivp DOP853 rtol 1e-10 (3 traj x 1 ms) | {scipy_per_cpu_s:.3f} |")
     print(f"| nanorotor fast engine (Fig. 3(d) run above) | {engine_per_cpu_s:,.0f} |")
     print(f"| ratio | {engine_per_cpu_s / scipy_per_cpu_s:,.0f}x |\n")
+    if FIG3D_ONLY:
+        return
 
     # 3. linearity in N and duration
     print("| N \\ duration | " + " | ".join(f"{d} ms" for d in (1, 10, 80)) + " |")
