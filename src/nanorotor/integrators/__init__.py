@@ -19,7 +19,7 @@ def prefer_wide_vectors() -> bool:
 
     LLVM tunes Intel AVX-512 CPUs to vectorise with 256-bit registers (wide registers can lower
     the clock of mixed code). The kernels here are long, branch-free loops over 32 lanes that are
-    compute-bound, and 512-bit vectors run them about 1.25x faster with bitwise-identical results
+    compute-bound, and 512-bit vectors ran them 1.16-1.4x faster with bitwise-identical results
     (docs/performance.md). Nothing changes when the CPU lacks AVX-512, when the user has set
     NUMBA_CPU_NAME or NUMBA_CPU_FEATURES, or when NANOROTOR_LLVM_DEFAULT_VECTORS=1. The setting
     is process-wide and only takes effect if numba has not compiled anything yet (numba's cache
