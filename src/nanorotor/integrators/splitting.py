@@ -42,7 +42,6 @@ __all__ = [
     "METHODS",
     "DEFAULT_METHOD",
     "ORDER_METHODS",
-    "default_steps_per_period",
     "steps_per_period_for",
     "choose_step",
     "integrate_ensemble",
@@ -209,8 +208,6 @@ STEPS_STRONG_FEEDBACK: int = 13
 WEAK_FEEDBACK_KAPPA: float = 0.015
 STRONG_FEEDBACK_KAPPA: float = 0.15
 MAX_DEFAULT_STEPS: int = 256
-#: the default for an unknown or strong feedback (the safe choice)
-default_steps_per_period: int = STEPS_STRONG_FEEDBACK
 
 
 def steps_per_period_for(kappa: float) -> int:
@@ -241,9 +238,12 @@ def min_delay_steps(method: str = DEFAULT_METHOD) -> float:
 
 
 def choose_step(
-    omega: float, sample_interval: float, steps_per_period: int | float = default_steps_per_period
+    omega: float, sample_interval: float, steps_per_period: int | float = STEPS_STRONG_FEEDBACK
 ) -> tuple[float, int]:
     """(dt, steps_per_sample) with dt <= 2 pi/(omega steps_per_period) dividing the sample interval.
+
+    The default is the safe step for unknown or strong feedback; the engine's default for a given
+    system is ``integrators.fast.default_steps_per_period(system)``.
 
     ``steps_per_sample * dt == sample_interval`` up to rounding.
     """

@@ -64,7 +64,8 @@ def run(
             output={"sample_interval": "10 us", "variables": ["energy"]},
         )
 
-    ext = [extended(), extended(2 * _default_spp(extended()))]
+    base = extended()
+    ext = [base, extended(2 * _default_spp(base))]
     ds_x = run_to_file(ext[0], out / "fig4a_extended.nc", workers=workers, progress=progress)
     ds_h = run_to_file(
         ext[1], out / "fig4a_extended_halfstep.nc", workers=workers, progress=progress
