@@ -19,7 +19,10 @@ from nanorotor.trap import Trap
 
 from .test_noise import _depolarization_by_quadrature
 
-PARTICLE = Dumbbell(radius=85e-9, density=2000.0, refractive_index=1.458)
+# the numbers below were derived with the equivalent-spheroid polarizability (docs/detection.md)
+PARTICLE = Dumbbell(
+    radius=85e-9, density=2000.0, refractive_index=1.458, polarizability_model="spheroid"
+)
 TRAP = Trap(wavelength=1550e-9, power=0.5, numerical_aperture=0.45)
 ZR = det.rayleigh_range(TRAP)
 K = 2 * math.pi / TRAP.wavelength

@@ -13,7 +13,8 @@ from nanorotor import noise
 from nanorotor.particle import Dumbbell, Spheroid
 from nanorotor.trap import Trap
 
-PAPER = Dumbbell(85e-9, 2000.0, 1.458)
+# the paper dumbbell with the equivalent-spheroid polarizability the noise.md numbers use
+PAPER = Dumbbell(85e-9, 2000.0, 1.458, "spheroid")
 N2 = noise.GASES["N2"]
 
 

@@ -60,7 +60,7 @@ def test_needle_limit_and_anisotropy_sign():
 
 def test_laser_frequency_matches_documented_convention():
     # PHYSICS.md Sec. 1: spheroid (2R,R,R), w0 = lambda/(pi NA), I0 = 2P/(pi w0^2) -> 2.75e6 rad/s
-    d = Dumbbell(85e-9, 2000.0, 1.458)
+    d = Dumbbell(85e-9, 2000.0, 1.458, "spheroid")
     t = Trap(1550e-9, 0.5, 0.45, 0.0)
     A = t.depth(d.polarizability_anisotropy, d.moment_of_inertia_perp)
     w = math.sqrt(2 * A / d.moment_of_inertia_perp)
@@ -69,6 +69,28 @@ def test_laser_frequency_matches_documented_convention():
     w0 = 1550e-9 / (math.pi * 0.45)
     E0sq = 2 * (2 * 0.5 / (math.pi * w0**2)) / (sc.c * sc.epsilon_0)
     assert A == pytest.approx(0.25 * d.polarizability_anisotropy * E0sq, rel=1e-12)
+
+
+def test_default_dumbbell_polarizability_is_the_two_sphere_cluster():
+    # the default model is the two touching spheres (nanorotor.bodies), not the spheroid:
+    # omega from the laser numbers 2.00e6 rad/s (docs/physics.md), and the spheroid's larger
+    # anisotropy gives 2.75e6; the cluster's alpha_par - alpha_perp is about half the spheroid's
+    from nanorotor.bodies import dumbbell
+
+    t = Trap(1550e-9, 0.5, 0.45, 0.0)
+    d = Dumbbell(85e-9, 2000.0, 1.458)
+    assert d.polarizability_model == "cluster"
+    a_par, a_perp, a_perp2 = dumbbell(85e-9, 2000.0, 1.458).principal_polarizabilities
+    assert d.polarizability == (a_perp, a_par) and a_perp2 == pytest.approx(a_perp, rel=1e-12)
+    w = math.sqrt(2 * t.depth(d.polarizability_anisotropy, d.moment_of_inertia_perp) / 1.041e-31)
+    assert w == pytest.approx(2.00e6, rel=3e-3)
+    s = Dumbbell(85e-9, 2000.0, 1.458, "spheroid")
+    ratio = d.polarizability_anisotropy / s.polarizability_anisotropy
+    assert 0.4 < ratio < 0.6
+    with pytest.raises(ValueError, match="polarizability_model"):
+        Dumbbell(85e-9, 2000.0, 1.458, "sphere")
+    with pytest.raises(ValueError, match="real refractive_index"):
+        Dumbbell(85e-9, 2000.0, 1.45 + 0.01j)
 
 
 def test_direct_frequency_and_elliptical_frequencies():

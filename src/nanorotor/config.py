@@ -11,7 +11,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -25,11 +25,14 @@ from pydantic import (
 
 from .feedback import SIGNALS, Feedback
 from .integrators.compositions import COMPOSITIONS, DEFAULT_COMPOSITION
-from .particle import Dumbbell, Spheroid
+from .particle import POLARIZABILITY_MODELS, Dumbbell, Spheroid
 from .system import Environment, System
+
+if TYPE_CHECKING:
+    from .rigid_system import RigidSystem
 from .trap import Trap
 from .units import to_si
-from .variables import SERIES_VARIABLES
+from .variables import RIGID_ONLY_VARIABLES, SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES
 
 __all__ = [
     "Config",
@@ -71,44 +74,156 @@ Temperature = _quantity("K")
 Angle = _quantity("rad")
 Pressure = _quantity("Pa")
 NoisePSD = _quantity("1/s^2/Hz")
+ElectricField = _quantity("V/m")
+Rate = _quantity("1/s")
 
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class SphereConfig(_Section):
+    """One sphere of a cluster: its centre (three lengths, geometry frame) and radius."""
+
+    center: Annotated[list[Length], Field(min_length=3, max_length=3)]
+    radius: Length = Field(gt=0)
+
+
+#: the shapes a particle may have: the symmetric tops of the paper, and general rigid bodies
+SYMMETRIC_SHAPES = ("dumbbell", "spheroid")
+RIGID_SHAPES = ("ellipsoid", "cluster", "rigid")
+_SHAPE_KEYS = {
+    "dumbbell": {"radius", "polarizability_model"},
+    "spheroid": {"semi_axis_long", "semi_axis_short"},
+    "ellipsoid": {"semi_axes", "feedback_length"},
+    "cluster": {"spheres", "feedback_length"},
+    "rigid": {"mass", "moments_of_inertia", "polarizability", "feedback_length"},
+}
+_GEOMETRY_KEYS = set().union(*_SHAPE_KEYS.values())
+_MATERIAL = {"density", "refractive_index"}
+
+InertiaMoment = _quantity("kg*m^2")
+Polarizability = _quantity("C*m^2/V")
+Mass = _quantity("kg")
+PositiveLength = Annotated[Length, Field(gt=0)]
+
+
 class ParticleConfig(_Section):
-    shape: Literal["dumbbell", "spheroid"] = "dumbbell"
+    shape: Literal[SYMMETRIC_SHAPES + RIGID_SHAPES] = "dumbbell"  # type: ignore[valid-type]
     radius: Length | None = Field(default=None, gt=0)
+    polarizability_model: Literal[POLARIZABILITY_MODELS] | None = None  # type: ignore[valid-type]
     semi_axis_long: Length | None = Field(default=None, gt=0)
     semi_axis_short: Length | None = Field(default=None, gt=0)
+    semi_axes: Annotated[list[PositiveLength], Field(min_length=3, max_length=3)] | None = None
+    spheres: Annotated[list[SphereConfig], Field(min_length=1)] | None = None
+    mass: Mass | None = Field(default=None, gt=0)
+    moments_of_inertia: (
+        Annotated[list[Annotated[InertiaMoment, Field(gt=0)]], Field(min_length=3, max_length=3)]
+        | None
+    ) = None
+    polarizability: list[Polarizability] | list[list[Polarizability]] | None = None
+    feedback_length: Length | None = Field(default=None, gt=0)
     density: Density = Field(default=2000.0, gt=0)
     refractive_index: float = Field(default=1.458, ge=1.0)
 
     @model_validator(mode="after")
     def _shape_keys(self) -> ParticleConfig:
-        if self.shape == "dumbbell":
-            if self.semi_axis_long is not None or self.semi_axis_short is not None:
-                raise ValueError("semi_axis_long/semi_axis_short are for shape = 'spheroid'")
-        else:
-            if self.radius is not None:
-                raise ValueError("radius is for shape = 'dumbbell'; a spheroid takes semi_axis_*")
+        given = {k for k in self.model_fields_set if getattr(self, k) is not None}
+        allowed = _SHAPE_KEYS[self.shape]
+        stray = sorted((given & _GEOMETRY_KEYS) - allowed)
+        if stray:
+            owners = {k: [s for s, keys in _SHAPE_KEYS.items() if k in keys] for k in stray}
+            said = "; ".join(
+                f"{k} is for shape = {' or '.join(map(repr, v))}" for k, v in owners.items()
+            )
+            raise ValueError(f"shape = {self.shape!r} does not take {', '.join(stray)} ({said})")
+        if self.shape == "rigid" and given & _MATERIAL:
+            raise ValueError(
+                "shape = 'rigid' is given by its tensors: density and refractive_index do not "
+                "apply (give mass, moments_of_inertia, polarizability)"
+            )
+        if self.shape == "spheroid":
             if self.semi_axis_long is None or self.semi_axis_short is None:
                 raise ValueError("a spheroid needs semi_axis_long and semi_axis_short")
             if self.semi_axis_long < self.semi_axis_short:
                 raise ValueError("semi_axis_long must be >= semi_axis_short (prolate spheroid)")
+        required = {
+            "ellipsoid": ("semi_axes",),
+            "cluster": ("spheres",),
+            "rigid": ("mass", "moments_of_inertia", "polarizability", "feedback_length"),
+        }.get(self.shape, ())
+        missing = [k for k in required if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"shape = {self.shape!r} needs {', '.join(missing)}")
+        if self.shape == "rigid":
+            _check_polarizability_table(self.polarizability)
+            from .rigid_system import RigidParticle
+
+            RigidParticle.from_tensors(  # the moments' checks (positive, triangle inequality)
+                self.mass, self.moments_of_inertia, self.polarizability, self.feedback_length
+            )
+        if self.shape == "cluster":
+            from .bodies import validate_spheres
+
+            validate_spheres([(s.center, s.radius) for s in self.spheres])
         return self
 
+    @property
+    def symmetric(self) -> bool:
+        """Whether the particle is one of the paper's symmetric tops (their own fast engine)."""
+        return self.shape in SYMMETRIC_SHAPES
+
     def build(self):
+        """The particle: a Dumbbell or Spheroid (symmetric tops) or a
+        :class:`nanorotor.rigid_system.RigidParticle` (ellipsoid, cluster, rigid)."""
         if self.shape == "dumbbell":
             return Dumbbell(
                 self.radius if self.radius is not None else 85e-9,
                 self.density,
                 self.refractive_index,
+                self.polarizability_model or "cluster",
             )
-        return Spheroid(
-            self.semi_axis_long, self.semi_axis_short, self.density, self.refractive_index
+        if self.shape == "spheroid":
+            return Spheroid(
+                self.semi_axis_long, self.semi_axis_short, self.density, self.refractive_index
+            )
+        from .rigid_system import RigidParticle
+
+        if self.shape == "ellipsoid":
+            return RigidParticle.ellipsoid(
+                self.semi_axes, self.density, self.refractive_index, self.feedback_length
+            )
+        if self.shape == "cluster":
+            spheres = [(tuple(s.center), s.radius) for s in self.spheres]
+            return RigidParticle.cluster(
+                spheres, self.density, self.refractive_index, self.feedback_length
+            )
+        return RigidParticle.from_tensors(
+            self.mass, self.moments_of_inertia, self.polarizability, self.feedback_length
         )
+
+
+def _check_polarizability_table(value) -> None:
+    """Three principal values or a symmetric 3x3 table (C m^2/V)."""
+    import numpy as np
+
+    flat = isinstance(value, list) and all(not isinstance(v, list) for v in value)
+    if flat and len(value) == 3:
+        return
+    rows = value if isinstance(value, list) else []
+    if not flat and len(rows) == 3 and all(isinstance(r, list) and len(r) == 3 for r in rows):
+        a = np.array(rows, dtype=float)
+        asym = float(np.max(np.abs(a - a.T)))
+        if asym > 1e-12 * float(np.max(np.abs(a))):
+            raise ValueError(
+                f"polarizability must be a symmetric 3x3 table, got {rows!r} "
+                f"(largest |alpha_ij - alpha_ji| = {asym:.3g} C m^2/V)"
+            )
+        return
+    raise ValueError(
+        f"polarizability must be three values along body x, y, z or a 3x3 table (C m^2/V), "
+        f"got {value!r}"
+    )
 
 
 class TrapConfig(_Section):
@@ -117,6 +232,22 @@ class TrapConfig(_Section):
     numerical_aperture: float = Field(default=0.45, gt=0, le=1)
     ellipticity: Angle = Field(default=0.0, ge=0, lt=math.pi / 4)
     angular_frequency: AngularFrequency | None = Field(default=None, gt=0)
+    #: sets E0 directly (instead of power and numerical_aperture)
+    field_amplitude: ElectricField | None = Field(default=None, gt=0)
+
+    @model_validator(mode="after")
+    def _one_field(self) -> TrapConfig:
+        if self.field_amplitude is not None and self.angular_frequency is not None:
+            raise ValueError(
+                "give either field_amplitude (E0) or angular_frequency (omega), not both"
+            )
+        clash = sorted({"power", "numerical_aperture"} & self.model_fields_set)
+        if self.field_amplitude is not None and clash:
+            raise ValueError(
+                f"field_amplitude sets E0 directly: leave out {', '.join(clash)} "
+                "(the wavelength still sets the shot noise)"
+            )
+        return self
 
     def build(self) -> Trap:
         return Trap(
@@ -125,6 +256,7 @@ class TrapConfig(_Section):
             self.numerical_aperture,
             self.ellipticity,
             self.angular_frequency,
+            self.field_amplitude,
         )
 
 
@@ -133,8 +265,27 @@ class ScheduleEntry(_Section):
     strength: Strength = Field(ge=0)
 
 
+def _signal(v: Any) -> str:
+    """A signal name: the symmetric top's (SIGNALS) or any ``+`` sum of the rigid-body terms
+    (zeta, the libration about lab x, is for general bodies; checked against the shape)."""
+    from .models.rigid import RIGID_TERMS, parse_rigid_signal
+
+    if not isinstance(v, str):
+        raise ValueError(f"signal must be a name, got {v!r}")
+    if v in SIGNALS:
+        return v
+    try:
+        parse_rigid_signal(v)
+    except ValueError:
+        raise ValueError(
+            f"unknown signal {v!r}; allowed: {', '.join(SIGNALS)}, or for a general body any "
+            f"'+' sum of {', '.join(RIGID_TERMS)}"
+        ) from None
+    return v
+
+
 class FeedbackConfig(_Section):
-    signal: Literal[SIGNALS] = "none"  # type: ignore[valid-type]
+    signal: Annotated[str, BeforeValidator(_signal)] = "none"
     strength: Strength = Field(default=0.0, ge=0)
     schedule: list[ScheduleEntry] = Field(default_factory=list)
     max_modulation: float | None = Field(default=None, ge=0)
@@ -197,6 +348,24 @@ class EnvironmentConfig(_Section):
     pressure: Pressure = Field(default=0.0, ge=0)
     gas_temperature: Temperature | None = Field(default=None, gt=0)
     gas: Annotated[str | float, BeforeValidator(_gas)] = "N2"
+    #: per-body-axis gas damping rates (Gamma_x, Gamma_y, Gamma_z) at the configured pressure
+    #: (general rigid bodies; instead of the shape's gas model)
+    rotational_damping: Annotated[list[Rate], Field(min_length=3, max_length=3)] | None = None
+
+    @model_validator(mode="after")
+    def _damping(self) -> EnvironmentConfig:
+        if self.rotational_damping is not None:
+            bad = [g for g in self.rotational_damping if not (math.isfinite(g) and g >= 0)]
+            if bad:
+                raise ValueError(
+                    f"rotational_damping rates must be >= 0 (1/s), got {self.rotational_damping}"
+                )
+            if self.pressure <= 0 and any(g > 0 for g in self.rotational_damping):
+                raise ValueError(
+                    "rotational_damping is the gas damping at the configured pressure: set "
+                    "environment.pressure > 0 (the rates set the temperature of the noise too)"
+                )
+        return self
 
 
 class NoiseConfig(_Section):
@@ -204,12 +373,69 @@ class NoiseConfig(_Section):
 
 
 class InitialConfig(_Section):
-    alpha: Angle
-    beta: Angle = Field(gt=0, lt=math.pi)
-    gamma: Angle = 0.0
-    alpha_dot: AngularFrequency = 0.0
-    beta_dot: AngularFrequency = 0.0
-    omega3: AngularFrequency = 0.0
+    """A fixed initial state: Euler angles and rates (the symmetric top, paper Appendix A), or a
+    unit quaternion (w, x, y, z) body -> lab and the body angular velocity (any body)."""
+
+    alpha: Angle | None = None
+    beta: Angle | None = Field(default=None, gt=0, lt=math.pi)
+    gamma: Angle | None = None
+    alpha_dot: AngularFrequency | None = None
+    beta_dot: AngularFrequency | None = None
+    omega3: AngularFrequency | None = None
+    quaternion: Annotated[list[float], Field(min_length=4, max_length=4)] | None = None
+    body_angular_velocity: (
+        Annotated[list[AngularFrequency], Field(min_length=3, max_length=3)] | None
+    ) = None
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> InitialConfig:
+        euler = sorted(k for k in _EULER_KEYS if getattr(self, k) is not None)
+        if self.quaternion is not None or self.body_angular_velocity is not None:
+            if euler:
+                raise ValueError(
+                    f"give the state by quaternion and body_angular_velocity or by Euler angles, "
+                    f"not both (got {', '.join(euler)} too)"
+                )
+            if self.quaternion is None:
+                raise ValueError("body_angular_velocity needs a quaternion")
+            norm = math.sqrt(sum(float(c) ** 2 for c in self.quaternion))
+            if not (math.isfinite(norm) and norm > 1e-12):
+                raise ValueError(
+                    f"quaternion must be a nonzero (w, x, y, z), got {self.quaternion}"
+                )
+        elif self.alpha is None or self.beta is None:
+            missing = " and ".join(
+                f"initial.{k}" for k in ("alpha", "beta") if getattr(self, k) is None
+            )
+            raise ValueError(
+                f"{missing} missing: an initial state needs alpha and beta (Euler angles) or a "
+                "quaternion"
+            )
+        return self
+
+    @property
+    def by_quaternion(self) -> bool:
+        return self.quaternion is not None
+
+    def unit_quaternion(self) -> tuple[float, float, float, float]:
+        """The quaternion normalised to 1 (w, x, y, z)."""
+        norm = math.sqrt(sum(float(c) ** 2 for c in self.quaternion))
+        return tuple(float(c) / norm for c in self.quaternion)
+
+    def body_rates(self) -> tuple[float, float, float]:
+        """Body angular velocity (rad/s), 0 if not given."""
+        w = self.body_angular_velocity
+        return (0.0, 0.0, 0.0) if w is None else tuple(float(x) for x in w)
+
+    def euler(self) -> tuple[float, ...]:
+        """(alpha, beta, gamma, alpha_dot, beta_dot, omega3), missing rates 0."""
+        return tuple(
+            0.0 if getattr(self, k) is None else float(getattr(self, k))
+            for k in ("alpha", "beta", "gamma", "alpha_dot", "beta_dot", "omega3")
+        )
+
+
+_EULER_KEYS = ("alpha", "beta", "gamma", "alpha_dot", "beta_dot", "omega3")
 
 
 METHODS = ("fast", "reference")
@@ -232,7 +458,7 @@ OUTPUT_VARIABLES = SERIES_VARIABLES
 class OutputConfig(_Section):
     sample_interval: Time = Field(default=1e-6, gt=0)
     variables: list[Literal[OUTPUT_VARIABLES]] = Field(  # type: ignore[valid-type]
-        default_factory=lambda: list(OUTPUT_VARIABLES)
+        default_factory=lambda: list(SYMMETRIC_TOP_VARIABLES)
     )
 
 
@@ -247,6 +473,51 @@ class Config(_Section):
     initial: InitialConfig | None = None
     run: RunConfig = Field(default_factory=RunConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
+
+    @model_validator(mode="after")
+    def _shape_fits(self) -> Config:
+        """What the symmetric-top engine and the general-body engine each support."""
+        fb, p = self.feedback, self.particle
+        if p.symmetric:
+            if fb.signal not in SIGNALS:
+                raise ValueError(
+                    f"feedback.signal = {fb.signal!r} is for general bodies (shape = "
+                    f"'ellipsoid', 'cluster' or 'rigid'); a {p.shape} takes {', '.join(SIGNALS)}"
+                )
+            rigid_only = [v for v in self.output.variables if v in RIGID_ONLY_VARIABLES]
+            if rigid_only:
+                raise ValueError(
+                    f"output.variables {rigid_only} are for general bodies (the symmetric-top "
+                    f"engine does not track the spin angle); for the same particle use "
+                    f"shape = 'cluster' (a dumbbell) or 'ellipsoid'"
+                )
+            if self.environment.rotational_damping is not None:
+                raise ValueError(
+                    f"environment.rotational_damping is for general bodies; a {p.shape}'s gas "
+                    "damping follows from its shape and the gas"
+                )
+            return self
+        unsupported = [
+            key
+            for key, on in (
+                ("feedback.detector", fb.detector != "ideal"),
+                ("feedback.delay", fb.delay > 0),
+                ("feedback.detection_noise", fb.detection_noise > 0),
+            )
+            if on
+        ]
+        if unsupported:
+            raise ValueError(
+                f"{', '.join(unsupported)}: the general-body engine models an ideal, "
+                f"instantaneous detector; shape = {p.shape!r} needs the defaults"
+            )
+        if self.trap.angular_frequency is not None:
+            raise ValueError(
+                "trap.angular_frequency is the symmetric top's shortcut; a general body's "
+                "frequencies follow from its polarizability and E0: give trap.field_amplitude "
+                "(or power and numerical_aperture)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _detector_needs_linear(self) -> Config:
@@ -282,9 +553,12 @@ class Config(_Section):
         return self
 
     # --- derived -------------------------------------------------------------------------
-    def system(self) -> System:
-        """The physical system this config describes."""
+    def system(self) -> System | RigidSystem:
+        """The physical system this config describes: a :class:`~nanorotor.system.System` for
+        the symmetric tops, a :class:`~nanorotor.rigid_system.RigidSystem` for other shapes."""
         env = self.environment
+        if not self.particle.symmetric:
+            return self._rigid_system()
         particle, trap, feedback = self.particle.build(), self.trap.build(), self.feedback.build()
         if feedback.detector != "ideal":
             from dataclasses import replace
@@ -304,6 +578,26 @@ class Config(_Section):
             feedback,
             env.temperature,
             Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise),
+        )
+
+    def _rigid_system(self) -> RigidSystem:
+        from .models.rigid import RigidFeedback
+        from .rigid_system import RigidSystem
+
+        env, fb = self.environment, self.feedback
+        damping = env.rotational_damping
+        return RigidSystem(
+            self.particle.build(),
+            self.trap.build(),
+            RigidFeedback(
+                fb.signal,
+                fb.strength,
+                tuple((e.time, e.strength) for e in fb.schedule),
+                fb.max_modulation,
+            ),
+            env.temperature,
+            Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise),
+            None if damping is None else tuple(damping),
         )
 
     @property

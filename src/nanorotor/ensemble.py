@@ -29,7 +29,8 @@ from .io import (
     results_file_bytes,
     write_results,
 )
-from .observables import observables
+from .observables import observables, rigid_observables
+from .rigid_system import RigidSystem
 from .safety import (
     OutputLock,
     SignalGuard,
@@ -61,13 +62,49 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def initial_states(config: Config, system: System, indices) -> EulerStates:
-    """Initial states of trajectories ``indices``: thermal (seeded) or the fixed [initial]."""
+def initial_states(config: Config, system, indices):
+    """Initial states of trajectories ``indices``: thermal (seeded) or the fixed [initial].
+
+    A symmetric top gets :class:`~nanorotor.thermal.EulerStates`, a general body (q, pi)
+    arrays (N, 4), (N, 3) (unit quaternions body -> lab, body angular momenta)."""
     idx = np.atleast_1d(np.asarray(indices))
-    if config.initial is not None:
-        i = config.initial
-        return fixed_states(len(idx), i.alpha, i.beta, i.gamma, i.alpha_dot, i.beta_dot, i.omega3)
+    i = config.initial
+    if isinstance(system, RigidSystem):
+        from .models import rigid
+
+        if i is None:
+            return rigid.thermal_states(system.rotor, idx, config.run.seed, system.temperature)
+        q = np.tile(np.array(i.unit_quaternion()), (len(idx), 1))
+        pi = np.tile(system.rotor.inertia * np.array(i.body_rates()), (len(idx), 1))
+        return q, pi
+    if i is not None:
+        if i.by_quaternion:
+            return euler_states_from_quaternion(
+                len(idx), i.unit_quaternion(), i.body_rates(), system
+            )
+        return fixed_states(len(idx), *i.euler())
     return thermal_states(system, idx, config.run.seed)
+
+
+def euler_states_from_quaternion(count: int, q, body_rates, system: System) -> EulerStates:
+    """``count`` copies of the symmetric-top state of orientation q (body -> lab; the symmetry
+    axis is body z) and body angular velocity (rad/s): the z-y'-z'' Euler angles of R(q) and
+    their rates (inverse of paper Eqs. A7-A9)."""
+    from .models.rigid import rotation_matrix
+    from .state import angle_rates_from_body
+
+    R = rotation_matrix(np.asarray(q, dtype=float))
+    beta = float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
+    if not (1e-9 < beta < np.pi - 1e-9):
+        raise ValueError(
+            "initial.quaternion puts the symmetry axis along lab z (beta = 0 or pi), where the "
+            "Euler angles of the symmetric-top engine are singular; tilt it slightly"
+        )
+    alpha = float(np.arctan2(R[1, 2], R[0, 2]))
+    gamma = float(np.arctan2(R[2, 1], -R[2, 0]))
+    w1, w2, w3 = (float(w) for w in body_rates)
+    alpha_dot, beta_dot = angle_rates_from_body(beta, gamma, w1, w2)
+    return fixed_states(count, alpha, beta, gamma, float(alpha_dot), float(beta_dot), w3)
 
 
 def integrate_states(
@@ -82,6 +119,8 @@ def integrate_states(
 
     With noise, trajectory ``indices`` (default 0..N-1) select the random streams.
     """
+    if isinstance(system, RigidSystem):
+        return integrate_rigid_states(config, system, states, times, workers, indices)
     idx = np.arange(len(states)) if indices is None else np.atleast_1d(indices)
     noisy = system.environment.active or (
         system.feedback.active and system.feedback.detection_noise > 0
@@ -110,13 +149,60 @@ def integrate_states(
     )
 
 
-def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
-    """Observables of trajectories ``indices`` (a pure function of config and indices)."""
+def integrate_rigid_states(
+    config: Config,
+    system: RigidSystem,
+    states: tuple[np.ndarray, np.ndarray],
+    times: np.ndarray,
+    workers: int = 1,
+    indices=None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q, pi) samples (N, S, 4), (N, S, 3) of a general body's states (q0, pi0)."""
+    q0, pi0 = states
+    idx = np.arange(len(q0)) if indices is None else np.atleast_1d(indices)
+    noisy = system.environment.active
+    if config.run.method == "reference":
+        if noisy:
+            raise ValueError(
+                "run.method = 'reference' integrates a general body without noise (DOP853); "
+                "with gas or shot noise use run.method = 'fast'"
+            )
+        from .integrators.reference_rigid import integrate_rigid
+
+        return integrate_rigid(system.rotor, q0, pi0, times, system.feedback)
+    from .integrators.fast_rigid import integrate_rigid_system
+    from .streams import noise_rng_states
+
+    rng = noise_rng_states(config.run.seed, idx) if noisy else None
+    return integrate_rigid_system(
+        system,
+        q0,
+        pi0,
+        times,
+        steps_per_period=config.run.steps_per_period,
+        workers=workers,
+        rng_state=rng,
+        integrator=config.run.integrator,
+    )
+
+
+def trajectory_observables(
+    config: Config, indices: np.ndarray, workers: int = 1
+) -> dict[str, np.ndarray]:
+    """Observables of trajectories ``indices`` (a pure function of config and indices), for
+    either kind of body."""
     system = config.system()
     times = config.sample_times()
     states = initial_states(config, system, indices)
-    n, L = integrate_states(config, system, states, times, workers=workers, indices=indices)
-    return observables(n, L, system, times, config.output.variables)
+    a, b = integrate_states(config, system, states, times, workers=workers, indices=indices)
+    if isinstance(system, RigidSystem):
+        return rigid_observables(a, b, system, times, config.output.variables)
+    return observables(a, b, system, times, config.output.variables)
+
+
+def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
+    """Observables of trajectories ``indices`` (a pure function of config and indices)."""
+    return trajectory_observables(config, indices, workers)
 
 
 def file_attrs(config: Config) -> dict:

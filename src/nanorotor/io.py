@@ -33,7 +33,7 @@ import numpy as np
 from . import safety
 from ._version import __version__
 from .safety import RunRefused, WriteFailed, describe_difference, first_difference
-from .variables import SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
+from .variables import COMPONENTS, SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
 
 __all__ = [
     "ChunkStore",
@@ -242,10 +242,15 @@ def results_file_bytes(names, n_traj: int, n_times: int, lead: tuple[int, ...] =
     for name in names:
         if name in SERIES_VARIABLES:
             chunks = n_lead * math.ceil(n_traj / ct) * math.ceil(n_times / cs)
-            n += 8 * chunks * ct * cs + _CHUNK_OVERHEAD * chunks + _VAR_OVERHEAD
+            n += 8 * chunks * ct * cs * _width(name) + _CHUNK_OVERHEAD * chunks + _VAR_OVERHEAD
         else:
             n += 8 * n_lead * n_traj + _CHUNK_OVERHEAD * n_lead + _VAR_OVERHEAD
     return n
+
+
+def _width(name: str) -> int:
+    """Values per sample of a series variable (its trailing component dimension, or 1)."""
+    return len(COMPONENTS[name][1]) if name in COMPONENTS else 1
 
 
 def chunk_file_bytes(arrays: dict[str, np.ndarray]) -> int:
@@ -256,7 +261,7 @@ def chunk_file_bytes(arrays: dict[str, np.ndarray]) -> int:
 def planned_bytes(names, n_traj: int, n_times: int) -> int:
     """An upper estimate of a chunk file of ``n_traj`` trajectories before it is computed."""
     names = [v for v in SERIES_VARIABLES if v in names] + list(TRAJECTORY_VARIABLES)
-    per = sum(8 * n_times if v in SERIES_VARIABLES else 8 for v in names)
+    per = sum(8 * n_times * _width(v) if v in SERIES_VARIABLES else 8 for v in names)
     return _FILE_OVERHEAD + n_traj * per + _VAR_OVERHEAD * len(names)
 
 
@@ -475,7 +480,9 @@ class ChunkStore:
             f.dimensions = {"trajectory": n_traj, "time": n_times}
             f.attrs["start"] = start
             for name, arr in arrays.items():
-                dims = ("trajectory", "time") if arr.ndim == 2 else ("trajectory",)
+                dims = ("trajectory", "time", f"{name}_component")[: arr.ndim]
+                if arr.ndim == 3:
+                    f.dimensions[dims[2]] = arr.shape[2]
                 f.create_variable(name, dims, data=arr)
         try:
             entry = {
@@ -627,6 +634,14 @@ def write_results(
         )
         tr.attrs["long_name"] = "trajectory index k; its initial state depends only on (seed, k)"
         lead = (1,) * len(dims)
+        for name in names:
+            if name in COMPONENTS:
+                dim, labels = COMPONENTS[name]
+                if dim not in f.dimensions:
+                    f.dimensions[dim] = len(labels)
+                    data = np.array(labels, dtype=object)
+                    c = f.create_variable(dim, (dim,), data=data, **_string_kw(data))
+                    c.attrs["long_name"] = f"components of {name}"
         out = {}
         for name in names:
             series = name in SERIES_VARIABLES
@@ -634,6 +649,9 @@ def write_results(
             dtype = np.int64 if name == "clip_count" else np.float64
             if series:
                 chunks = lead + chunk_shape(n_traj, S)
+                if name in COMPONENTS:
+                    tdims += (COMPONENTS[name][0],)
+                    chunks += (_width(name),)
             else:
                 chunks = lead + (n_traj,) if dims else None
             v = f.create_variable(name, dims + tdims, dtype=dtype, chunks=chunks)

@@ -10,7 +10,7 @@ import numpy as np
 from .integrators.samples import energy_and_clips
 from .state import angles_from_axis, dipole_components, tip_coordinates
 from .system import System
-from .variables import SERIES_VARIABLES, VARIABLE_ATTRS
+from .variables import SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES, VARIABLE_ATTRS
 
 __all__ = ["observables", "VARIABLE_ATTRS"]  # VARIABLE_ATTRS: see nanorotor.variables
 
@@ -19,7 +19,7 @@ def observables(
     n: np.ndarray, L: np.ndarray, system: System, times: np.ndarray, variables=None
 ) -> dict[str, np.ndarray]:
     """Per-sample observables of (n, L) samples (N, S, 3) at ``times`` (S,)."""
-    names = set(variables) if variables is not None else set(SERIES_VARIABLES)
+    names = set(variables) if variables is not None else set(SYMMETRIC_TOP_VARIABLES)
     out: dict[str, np.ndarray] = {}
     if names & {"alpha", "beta"}:
         a, b = angles_from_axis(n)
@@ -53,4 +53,57 @@ def observables(
             out["tip_z"] = tz
     out["omega3"] = np.sum(L[:, 0] * n[:, 0], axis=-1) / system.inertia_axial
     out["clip_count"] = clips
+    return out
+
+
+def rigid_observables(
+    q: np.ndarray, pi: np.ndarray, system, times: np.ndarray, variables=None
+) -> dict[str, np.ndarray]:
+    """Per-sample observables of a general body's (q, pi) samples (N, S, 4), (N, S, 3).
+
+    The symmetric top's variables are defined through the long axis n = R e1 (e1 the axis of
+    the largest polarizability): alpha, beta its polar angles, p_y = n_x n_y, p_z = n_x n_z,
+    tip_y = n_y, tip_z = n_z; energy is eps of Eq. (R7) (docs/rigid_body.md); ``quaternion``
+    the orientation (w, x, y, z). Over trajectory: ``omega3`` the initial body angular velocity
+    along e1 (conserved only for a symmetric top about e1) and ``clip_count`` the samples at
+    which 1 + chi R_f^2 q q' < 0 (m clipped to 0)."""
+    from .models import rigid
+
+    names = set(variables) if variables is not None else set(SERIES_VARIABLES)
+    rotor, fb = system.rotor, system.feedback
+    R = rigid.rotation_matrix(q)
+    n, _ = rigid.axes(rotor, R)
+    out: dict[str, np.ndarray] = {}
+    if names & {"alpha", "beta"}:
+        a, b = angles_from_axis(n)
+        if "alpha" in names:
+            out["alpha"] = a
+        if "beta" in names:
+            out["beta"] = b
+    if "energy" in names:
+        out["energy"] = rigid.energy(rotor, q, pi)
+    if names & {"p_y", "p_z"}:
+        py, pz = dipole_components(n)
+        if "p_y" in names:
+            out["p_y"] = py
+        if "p_z" in names:
+            out["p_z"] = pz
+    if names & {"tip_y", "tip_z"}:
+        ty, tz = tip_coordinates(n)
+        if "tip_y" in names:
+            out["tip_y"] = ty
+        if "tip_z" in names:
+            out["tip_z"] = tz
+    if "quaternion" in names:
+        out["quaternion"] = np.ascontiguousarray(q)
+    if "mode_energy" in names:
+        out["mode_energy"] = rigid.mode_energies(rotor, q, pi)
+    out["omega3"] = (pi[:, 0] / rotor.inertia) @ rotor.long_axis
+    if fb.active:
+        chi = fb.strength_at(times)
+        c0 = rigid.product_vector(rotor, R, fb.signal)
+        s = 1.0 + chi[None, :] * rotor.feedback_length**2 * np.sum(c0 * pi, axis=-1)
+        out["clip_count"] = np.sum(s < 0.0, axis=1).astype(np.int64)
+    else:
+        out["clip_count"] = np.zeros(q.shape[0], dtype=np.int64)
     return out

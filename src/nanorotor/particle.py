@@ -1,11 +1,17 @@
 """Particles: mass, moments of inertia and polarizability tensor (SI units).
 
 Both particles are symmetric tops whose symmetry axis is the body z''' axis of the paper
-(Fig. 1). The polarizability model is the *equivalent prolate spheroid*: a dumbbell of two
-touching spheres of radius R is replaced, for the optics only, by the spheroid with semi-axes
-(2R, R, R) -- the same length, width and volume -- whose static polarizability in the
-quasi-static (Rayleigh) limit is (Bohren & Huffman, *Absorption and Scattering of Light by
-Small Particles*, Wiley 1983, Eqs. 5.32-5.33)
+(Fig. 1). A dumbbell's polarizability has two models (``polarizability_model``):
+
+* ``"cluster"`` (the default): the two touching spheres themselves, solved by converged coupled
+  multipoles (:func:`nanorotor.bodies.dumbbell`; docs/bodies.md states its accuracy);
+* ``"spheroid"``: the *equivalent prolate spheroid* (2R, R, R) -- the same length, width and
+  volume -- which overstates the anisotropy alpha_z - alpha_x of two touching spheres (with the
+  paper's laser numbers it gives omega = 2.75e6 rad/s against 2.00e6 for the spheres and the
+  paper's 2.19e6; docs/physics.md).
+
+A spheroid's static polarizability in the quasi-static (Rayleigh) limit is (Bohren & Huffman,
+*Absorption and Scattering of Light by Small Particles*, Wiley 1983, Eqs. 5.32-5.33)
 
     alpha_j = eps0 V (eps_r - 1) / (1 + L_j (eps_r - 1)),   eps_r = n^2,
 
@@ -22,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from scipy import constants as sc
 
@@ -29,6 +36,7 @@ __all__ = [
     "Dumbbell",
     "Spheroid",
     "Particle",
+    "POLARIZABILITY_MODELS",
     "depolarization_factors_prolate",
     "spheroid_polarizability",
 ]
@@ -141,18 +149,37 @@ class Spheroid:
         return float((a_par - a_perp).real)
 
 
+#: the polarizability models of a dumbbell (module docstring)
+POLARIZABILITY_MODELS = ("cluster", "spheroid")
+
+
 @dataclass(frozen=True)
 class Dumbbell:
-    """Two touching spheres of radius R along the body z''' axis (paper Sec. II). SI units."""
+    """Two touching spheres of radius R along the body z''' axis (paper Sec. II). SI units.
+
+    ``polarizability_model``: "cluster" (the two spheres, coupled multipoles; needs a real
+    refractive index) or "spheroid" (the equivalent (2R, R, R) spheroid); module docstring.
+    """
 
     radius: float
     density: float
     refractive_index: complex = 1.458
+    polarizability_model: Literal["cluster", "spheroid"] = "cluster"
 
     def __post_init__(self) -> None:
         _check_positive("radius", self.radius)
         _check_positive("density", self.density)
         _check_index(self.refractive_index)
+        if self.polarizability_model not in POLARIZABILITY_MODELS:
+            raise ValueError(
+                f"polarizability_model must be one of {POLARIZABILITY_MODELS}, got "
+                f"{self.polarizability_model!r}"
+            )
+        if self.polarizability_model == "cluster" and complex(self.refractive_index).imag != 0:
+            raise ValueError(
+                f"polarizability_model = 'cluster' needs a real refractive_index, got "
+                f"{self.refractive_index!r}; use polarizability_model = 'spheroid'"
+            )
 
     @property
     def sphere_mass(self) -> float:
@@ -191,13 +218,27 @@ class Dumbbell:
 
     @property
     def polarizability(self) -> tuple[complex | float, complex | float]:
-        """(alpha_x = alpha_y, alpha_z) in C m^2/V, body frame (equivalent spheroid)."""
-        return self.optical_equivalent.polarizability
+        """(alpha_x = alpha_y, alpha_z) in C m^2/V, body frame, by ``polarizability_model``."""
+        if self.polarizability_model == "spheroid":
+            return self.optical_equivalent.polarizability
+        return _two_sphere_polarizability(
+            self.radius, self.density, float(complex(self.refractive_index).real)
+        )
 
     @property
     def polarizability_anisotropy(self) -> float:
         """Re(alpha_z - alpha_x) in C m^2/V."""
-        return self.optical_equivalent.polarizability_anisotropy
+        a_perp, a_par = self.polarizability
+        return float((a_par - a_perp).real) if isinstance(a_par, complex) else a_par - a_perp
+
+
+def _two_sphere_polarizability(radius: float, density: float, index: float) -> tuple[float, float]:
+    """(alpha_perp, alpha_par) (C m^2/V) of two equal touching spheres (nanorotor.bodies; the
+    solution is cached on the dimensionless shape, so every radius reuses one solve)."""
+    from .bodies import dumbbell
+
+    a_par, a_perp, _ = dumbbell(radius, density, index).principal_polarizabilities
+    return a_perp, a_par
 
 
 Particle = Dumbbell | Spheroid

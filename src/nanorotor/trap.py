@@ -82,13 +82,15 @@ def potential_minimum(depth: float, ellipticity: float) -> float:
 
 @dataclass(frozen=True)
 class Trap:
-    """Laser trap. SI units; ``angular_frequency`` (rad/s), when given, sets omega directly."""
+    """Laser trap. SI units; ``angular_frequency`` (rad/s), when given, sets omega directly;
+    ``electric_field`` (V/m), when given, sets E0 directly (instead of power and focus)."""
 
     wavelength: float = 1550e-9
     power: float = 0.5
     numerical_aperture: float = 0.45
     ellipticity: float = 0.0
     angular_frequency: float | None = None
+    electric_field: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("wavelength", "power"):
@@ -107,6 +109,12 @@ class Trap:
             raise ValueError(
                 f"angular_frequency must be positive and finite, got {self.angular_frequency!r}"
             )
+        if self.electric_field is not None and not (
+            math.isfinite(self.electric_field) and self.electric_field > 0
+        ):
+            raise ValueError(
+                f"field_amplitude must be positive and finite (V/m), got {self.electric_field!r}"
+            )
 
     @property
     def waist(self) -> float:
@@ -115,7 +123,9 @@ class Trap:
 
     @property
     def field_amplitude(self) -> float:
-        """E0 (V/m) from power and focus (even when omega is set directly)."""
+        """E0 (V/m): as given, else from power and focus (even when omega is set directly)."""
+        if self.electric_field is not None:
+            return self.electric_field
         return field_amplitude(self.power, self.waist)
 
     def depth(self, polarizability_anisotropy: float, moment_of_inertia_perp: float) -> float:

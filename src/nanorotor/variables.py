@@ -6,10 +6,34 @@ sweep files. Units follow the netCDF ``units`` attribute convention ("1" for dim
 
 from __future__ import annotations
 
-__all__ = ["SERIES_VARIABLES", "TRAJECTORY_VARIABLES", "VARIABLE_ATTRS"]
+__all__ = [
+    "SERIES_VARIABLES",
+    "SYMMETRIC_TOP_VARIABLES",
+    "RIGID_ONLY_VARIABLES",
+    "TRAJECTORY_VARIABLES",
+    "VARIABLE_ATTRS",
+    "COMPONENTS",
+]
 
-#: variables over (trajectory, time) that ``[output] variables`` may select
-SERIES_VARIABLES: tuple[str, ...] = ("alpha", "beta", "energy", "p_y", "p_z", "tip_y", "tip_z")
+#: the variables every shape has (the symmetric top's; a general body's through its long axis)
+SYMMETRIC_TOP_VARIABLES: tuple[str, ...] = (
+    "alpha",
+    "beta",
+    "energy",
+    "p_y",
+    "p_z",
+    "tip_y",
+    "tip_z",
+)
+#: variables of general bodies only (the symmetric-top engine does not track the spin angle)
+RIGID_ONLY_VARIABLES: tuple[str, ...] = ("quaternion", "mode_energy")
+#: variables over (trajectory, time[, component]) that ``[output] variables`` may select
+SERIES_VARIABLES: tuple[str, ...] = (*SYMMETRIC_TOP_VARIABLES, *RIGID_ONLY_VARIABLES)
+#: series with a trailing dimension: its name and the coordinate's labels
+COMPONENTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "quaternion": ("component", ("w", "x", "y", "z")),
+    "mode_energy": ("mode", ("x", "y", "z")),
+}
 #: variables over trajectory, always written
 TRAJECTORY_VARIABLES: tuple[str, ...] = ("omega3", "clip_count")
 
@@ -24,7 +48,19 @@ VARIABLE_ATTRS: dict[str, dict[str, str]] = {
     "p_z": {"units": "1", "long_name": "p_z / (E0 (alpha_z - alpha_x)) = n_x n_z (Eq. 3)"},
     "tip_y": {"units": "1", "long_name": "tip Y/2R = sin(beta) sin(alpha)"},
     "tip_z": {"units": "1", "long_name": "tip Z/2R = cos(beta)"},
-    "omega3": {"units": "rad/s", "long_name": "spin rate about the symmetry axis (conserved)"},
+    "quaternion": {
+        "units": "1",
+        "long_name": "unit quaternion (w, x, y, z) rotating body to lab, v_lab = R(q) v_body",
+    },
+    "mode_energy": {
+        "units": "K",
+        "long_name": "small-angle energy of the librations about lab x, y, z (Eq. R10')",
+    },
+    "omega3": {
+        "units": "rad/s",
+        "long_name": "spin rate about the symmetry axis (conserved); a general body: the "
+        "initial body angular velocity along its long axis",
+    },
     "clip_count": {
         "units": "1",
         "long_name": "number of samples at which 1 + chi R^2 q q' < 0 (m clipped to 0)",

@@ -61,6 +61,7 @@ CASES: dict[str, dict] = {
     },
     # gas at two pressures and shot noise, ideal xi / eta feedback
     "noise_gas_shot": {
+        "particle": {"polarizability_model": "spheroid"},  # the model the files were made with
         "trap": {"angular_frequency": 2.19e6, "ellipticity": 0.3},
         "feedback": {"signal": "eta", "strength": "1e9 s/m^2"},
         "environment": {"pressure": "10 Torr", "gas": "air"},
@@ -69,6 +70,7 @@ CASES: dict[str, dict] = {
         "output": {**_OUT, "variables": ["energy", "p_z"]},
     },
     "noise_shot_only": {
+        "particle": {"polarizability_model": "spheroid"},  # the model the files were made with
         "feedback": {"signal": "xi", "strength": "1e8 s/m^2"},
         "noise": {"shot_noise": True},
         "trap": {"ellipticity": 0.1},
@@ -77,6 +79,7 @@ CASES: dict[str, dict] = {
     },
     # lab feedback: the computed 45-degree PBS signal, detection noise and a delay
     "detector_pbs45": {
+        "particle": {"polarizability_model": "spheroid"},  # the model the files were made with
         "trap": {"angular_frequency": 2.19e6},
         "feedback": {
             "signal": "py",
@@ -90,6 +93,7 @@ CASES: dict[str, dict] = {
         "output": {**_OUT, "variables": ["energy", "p_y"]},
     },
     "detector_split": {
+        "particle": {"polarizability_model": "spheroid"},  # the model the files were made with
         "trap": {"angular_frequency": 2.19e6},
         "feedback": {"signal": "pz", "strength": "1e9 s/m^2", "detector": "split"},
         "run": _RUN,

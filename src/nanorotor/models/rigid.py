@@ -348,7 +348,7 @@ class RigidRotor:
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(
                     f"moments_of_inertia: {name} must be positive and finite (kg m^2), "
-                    f"got {value!r}"
+                    f"got {float(value)!r}"
                 )
         names = ("I_x", "I_y", "I_z")
         for c in range(3):

@@ -30,7 +30,7 @@ def paper_numbers(gas: str = "N2", gas_temperature: float = 300.0) -> dict[str, 
     """Numbers for the paper's dumbbell (R = 85 nm, rho = 2000 kg/m^3, n = 1.458) in the paper's
     trap (1550 nm, 500 mW, NA 0.45): gas damping at 760, 1e-3, 1e-7 Torr and shot noise, both with
     E0 from the laser and with E0 consistent with omega = 2.19e6 rad/s."""
-    d = Dumbbell(85e-9, 2000.0, 1.458)
+    d = Dumbbell(85e-9, 2000.0, 1.458, "spheroid")  # the model of the noise.md tables
     out: dict[str, object] = {}
     for torr in (760.0, 1e-3, 1e-7):
         p = torr * sc.torr
