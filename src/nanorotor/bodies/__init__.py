@@ -6,6 +6,8 @@
 * :func:`cluster`, :func:`dumbbell` -- sphere clusters: exact inertia, polarizability by
   converged coupled multipoles (:mod:`.cluster`, :mod:`.multipole`).
 * :func:`cluster_friction_tensor` and friends -- gas damping summed over spheres (:mod:`.gas`).
+* :func:`ellipsoid_friction_tensor` and friends -- free-molecular gas damping of an ellipsoid by
+  surface integration (:mod:`.ellipsoid_gas`).
 
 :mod:`.dda` is an independent discrete-dipole solver used to check the others. Methods,
 references and the measured accuracy are in docs/bodies.md.
@@ -23,6 +25,11 @@ from .cluster import (
     validate_spheres,
 )
 from .ellipsoid import depolarization_factors, ellipsoid, ellipsoid_polarizability
+from .ellipsoid_gas import (
+    ellipsoid_friction_tensor,
+    ellipsoid_gas_damping,
+    ellipsoid_gas_diffusion,
+)
 from .gas import cluster_friction_tensor, cluster_gas_damping, cluster_gas_diffusion
 
 __all__ = [
@@ -43,4 +50,7 @@ __all__ = [
     "cluster_friction_tensor",
     "cluster_gas_damping",
     "cluster_gas_diffusion",
+    "ellipsoid_friction_tensor",
+    "ellipsoid_gas_damping",
+    "ellipsoid_gas_diffusion",
 ]
