@@ -29,10 +29,10 @@ the free-molecular f_r of :func:`nanorotor.noise.sphere_friction`. For the ellip
 r = (a sin t cos f, b sin t sin f, c cos t), n dA = abc sin t g dt df with
 g = (x/a^2, y/b^2, z/c^2); the integral is done by Gauss-Legendre in cos t times the trapezoid
 rule in f (exponentially convergent: the integrand is analytic and periodic), doubled until two
-successive results agree to 1e-11 (up to 512 x 1024 nodes: aspect ratios up to about
-20:1; more extreme shapes are refused with a ValueError). In the geometry frame Xi is diagonal
-(the three symmetry planes); it is returned in the body frame of :func:`nanorotor.bodies.ellipsoid`
-(``Xi_body = R Xi_geom R^T``, R = ``ellipsoid(...).rotation``).
+successive results agree to 1e-11 (up to 512 x 1024 nodes: aspect ratios up to about 25:1;
+more extreme shapes are refused with a ValueError). In the geometry frame Xi is diagonal (the
+three symmetry planes); it is returned in the body frame of
+:func:`nanorotor.bodies.ellipsoid` (``Xi_body = R Xi_geom R^T``, R = ``ellipsoid(...).rotation``).
 
 Assumptions: convex body, so re-emitted molecules never hit it again (exact for an ellipsoid);
 free-molecular regime (no gas-gas collisions near the body: Kn = lambda / a_max >> 1); surface at
