@@ -156,27 +156,49 @@ def _file_sizes(cfg: Config, chunk_size: int | None = None) -> tuple[int, int]:
     return results, chunks_bytes(names, N, S, chunk_size or cfg.run.chunk_size)
 
 
-def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:
-    """Every derived quantity of a config: name -> (value, unit)."""
+Quantity = tuple[float | list, str]
+
+
+def derived_quantities(cfg: Config) -> dict[str, Quantity]:
+    """Every derived quantity of a config: name -> (value, unit); a value may be a list.
+
+    Every shape carries ``mass`` (kg), ``moments_of_inertia`` (principal, about body x, y, z,
+    kg m^2), ``polarizability`` (the body-frame tensor, C m^2/V) and ``libration_frequencies``
+    [omega_x, omega_y, omega_z] about the lab axes at equilibrium (rad/s, 0 for a free axis)."""
+    s = cfg.system()
+    if cfg.particle.symmetric:
+        q = _symmetric_top_quantities(cfg, s)
+    else:
+        q = _rigid_quantities(cfg, s)
+    q["results file (estimated)"] = (float(_file_sizes(cfg)[0]), "B")
+    q["checkpoints while running (estimated)"] = (float(_file_sizes(cfg)[1]), "B")
+    return q
+
+
+def _symmetric_top_quantities(cfg: Config, s) -> dict[str, Quantity]:
     from scipy import constants as sc
 
     from .integrators.compositions import composition
     from .integrators.step_rule import default_steps_per_period, feedback_depth
     from .models.small_angle import normal_mode_frequencies
 
-    s = cfg.system()
     p = s.particle
     a_perp, a_par = p.polarizability
     wc = s.thermal_omega_c
     w_plus, w_minus = normal_mode_frequencies(s.omega_xi, s.omega_eta, wc)
-    q = {
+    a_x, a_z = float(abs(a_perp)), float(abs(a_par))
+    q: dict[str, Quantity] = {
         "mass": (p.mass, "kg"),
+        "moments_of_inertia": ([s.inertia_perp, s.inertia_perp, s.inertia_axial], "kg m^2"),
+        "polarizability": ([[a_x, 0.0, 0.0], [0.0, a_x, 0.0], [0.0, 0.0, a_z]], "C m^2/V"),
+        # at equilibrium n || lab x: the spin about x is free, eta rotates about y, xi about z
+        "libration_frequencies": ([0.0, s.omega_eta, s.omega_xi], "rad/s"),
         "moment_of_inertia_perp (I_x)": (s.inertia_perp, "kg m^2"),
         "moment_of_inertia_axial (I_z)": (s.inertia_axial, "kg m^2"),
-        "polarizability_perp (alpha_x)": (float(abs(a_perp)), "C m^2/V"),
-        "polarizability_axial (alpha_z)": (float(abs(a_par)), "C m^2/V"),
+        "polarizability_perp (alpha_x)": (a_x, "C m^2/V"),
+        "polarizability_axial (alpha_z)": (a_z, "C m^2/V"),
         "beam_waist (w0)": (s.trap.waist, "m"),
-        "field_amplitude (E0, from power)": (s.trap.field_amplitude, "V/m"),
+        "field_amplitude (E0)": (s.trap.field_amplitude, "V/m"),
         "trap_depth (A)": (s.depth, "J"),
         "trap_depth / k_B": (s.depth / sc.k, "K"),
         "omega": (s.omega, "rad/s"),
@@ -198,8 +220,6 @@ def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:
             ),
             "1",
         ),
-        "results file (estimated)": (float(_file_sizes(cfg)[0]), "B"),
-        "checkpoints while running (estimated)": (float(_file_sizes(cfg)[1]), "B"),
     }
     env = s.environment
     if env.pressure > 0:
@@ -217,14 +237,93 @@ def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:
         q["gas heating of eps, 2 Gamma_perp T_gas"] = (2 * g_perp * s.gas_temperature, "K/s")
     if env.shot_noise:
         q["shot-noise heating of eps at equilibrium"] = (s.shot_noise_heating_rate, "K/s")
-    if cfg.trap.angular_frequency is not None:
-        from .trap import libration_frequency, potential_depth
-
-        w_laser = libration_frequency(
-            potential_depth(p.polarizability_anisotropy, s.trap.field_amplitude), s.inertia_perp
-        )
-        q["omega (from laser, not used)"] = (w_laser, "rad/s")
+    if cfg.particle.shape == "dumbbell":
+        q.update(_dumbbell_models(cfg, s))
+    elif cfg.trap.angular_frequency is not None:
+        q["omega (from laser, not used)"] = (_laser_omega(p, s), "rad/s")
     return q
+
+
+#: the paper's libration frequency (Sec. IV), for comparison with the laser numbers
+PAPER_OMEGA = 2.19e6
+
+
+def _laser_omega(particle, s) -> float:
+    """omega (rad/s) from the trap's field and the particle's polarizability anisotropy."""
+    from .trap import libration_frequency, potential_depth
+
+    depth = potential_depth(particle.polarizability_anisotropy, s.trap.field_amplitude)
+    return libration_frequency(depth, s.inertia_perp)
+
+
+def _dumbbell_models(cfg: Config, s) -> dict[str, Quantity]:
+    """omega from the laser numbers with each polarizability model, beside the paper's."""
+    from dataclasses import replace
+
+    used = "" if cfg.trap.angular_frequency is None else ", not used"
+    q: dict[str, Quantity] = {}
+    for model in ("cluster", "spheroid"):
+        p = replace(s.particle, polarizability_model=model)
+        mark = " (this config's model)" if model == s.particle.polarizability_model else ""
+        q[f"omega from laser, {model} polarizability{mark}{used}"] = (_laser_omega(p, s), "rad/s")
+    q["omega of the paper (Sec. IV)"] = (PAPER_OMEGA, "rad/s")
+    return q
+
+
+def _rigid_quantities(cfg: Config, s) -> dict[str, Quantity]:
+    from scipy import constants as sc
+
+    p, rotor = s.particle, s.rotor
+    w = s.libration_frequencies
+    q: dict[str, Quantity] = {
+        "shape": (cfg.particle.shape, ""),
+        "mass": (p.mass, "kg"),
+        "moments_of_inertia": (list(p.moments_of_inertia), "kg m^2"),
+        "polarizability": ([list(r) for r in p.polarizability], "C m^2/V"),
+        "principal polarizabilities (alpha_1 >= alpha_2 >= alpha_3)": (
+            list(rotor.principal_polarizabilities),
+            "C m^2/V",
+        ),
+        "long axis e1 (body frame)": (rotor.long_axis.tolist(), "1"),
+        "middle axis e2 (body frame)": (rotor.middle_axis.tolist(), "1"),
+        "libration_frequencies": (list(w), "rad/s"),
+        "field_amplitude (E0)": (s.trap.field_amplitude, "V/m"),
+        # U_max - U_min = w_x (alpha_1 - alpha_3): e1 turned from lab x to lab z
+        "U_max - U_min, / k_B": (
+            rotor.field_weights[0]
+            * (rotor.principal_polarizabilities[0] - rotor.principal_polarizabilities[2])
+            / sc.k,
+            "K",
+        ),
+        "feedback_length (R_f)": (p.feedback_length, "m"),
+        "chi R_f^2": (s.feedback.strength * p.feedback_length**2, "s"),
+        "period of the fastest libration": (s.period, "s"),
+        "periods in run": (cfg.run.duration / s.period, "1"),
+        "symmetric top about body axis": (
+            -1.0 if rotor.symmetry_axis is None else float(rotor.symmetry_axis),
+            "(-1: none)",
+        ),
+    }
+    if p.shape != "rigid":
+        q["rotation geometry -> body (rows: body axes)"] = ([list(r) for r in p.rotation], "1")
+        q["polarizability relative accuracy (estimated)"] = (p.polarizability_error, "1")
+    if max(w) > 0 and min(w) >= 0:
+        q["hbar omega_max / k_B"] = (sc.hbar * max(w) / sc.k, "K")
+    env = s.environment
+    if env.pressure > 0:
+        q["pressure"] = (env.pressure, "Pa")
+        q["gas temperature"] = (s.gas_temperature, "K")
+        q["gas damping (Gamma_x, Gamma_y, Gamma_z), body axes"] = (list(s.gas_damping), "1/s")
+    return q
+
+
+def _shown(value) -> str:
+    """A value for the text table: numbers to 6 digits, lists element by element."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, list):
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    return f"{value:.6g}"
 
 
 @app.command()
@@ -245,7 +344,7 @@ def info(
     table.add_column("value", justify="right")
     table.add_column("unit")
     for k, (v, u) in q.items():
-        table.add_row(k, f"{v:.6g}", u)
+        table.add_row(k, _shown(v), u)
     out.print(table)
 
 

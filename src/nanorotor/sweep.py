@@ -27,6 +27,7 @@ import copy
 import itertools
 import json
 import math
+import re
 import threading
 import uuid
 import warnings
@@ -186,20 +187,89 @@ def _section_model(section: str):
     return None
 
 
-def _field_units(section: str, key: str) -> str | None:
-    """The SI unit a config key is given in ("rad", "s/m^2"; "1" for plain numbers), from the
-    config's explicit table."""
-    return KEY_UNITS.get(f"{section}.{key}")
+_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+def _path(name: str) -> list[str | int] | None:
+    """The components of a parameter name: ``particle.spheres[1].radius`` ->
+    ["particle", "spheres", 1, "radius"]; None if it is not of that form."""
+    out: list[str | int] = []
+    for part in name.split("."):
+        m = _PART.match(part)
+        if m is None:
+            return None
+        out.append(m.group(1))
+        out.extend(int(i) for i in re.findall(r"\d+", m.group(2)))
+    return out
+
+
+def _field_units(name: str) -> str | None:
+    """The SI unit a config key is given in ("rad", "s/m^2"; "1" for plain numbers): the
+    config's explicit table for section.key, the Unit marker of the field for a path into a
+    list or a nested table (``particle.spheres[1].radius``)."""
+    if name in KEY_UNITS:
+        return KEY_UNITS[name]
+    path = _path(name)
+    if path is None:
+        return None
+    from typing import get_args
+
+    from .config import _unit_of
+
+    from .config import Unit
+
+    ann: Any = _section_model(str(path[0]))
+    for comp in path[1:]:
+        model = _model_in(ann)
+        if isinstance(comp, str):
+            if model is None or comp not in model.model_fields:
+                return None
+            info = model.model_fields[comp]
+            # pydantic keeps a plain field's Annotated markers in .metadata
+            marks = [m.si for m in info.metadata if isinstance(m, Unit)]
+            if marks and comp == path[-1]:
+                return marks[0]
+            ann = info.annotation
+        else:  # a list index: the element type
+            lists = [a for a in _union_args(ann) if getattr(a, "__origin__", None) is list]
+            if not lists:
+                return None
+            ann = get_args(lists[0])[0]
+    if _model_in(ann) is not None:
+        return None
+    return _unit_of(ann) or ("1" if ann in (int, float) else None)
+
+
+def _union_args(ann: Any) -> list:
+    from typing import get_args
+
+    out, stack = [], [ann]
+    while stack:
+        a = stack.pop()
+        args = get_args(a)
+        if getattr(a, "__origin__", None) is list or not args:
+            out.append(a)
+        else:
+            stack.extend(args)
+    return out
+
+
+def _model_in(ann: Any):
+    for a in _union_args(ann):
+        if isinstance(a, type) and hasattr(a, "model_fields"):
+            return a
+    return None
 
 
 def _check_name(name: str) -> None:
-    parts = name.split(".")
-    if len(parts) != 2 or not all(parts):
+    path = _path(name)
+    if path is None or len(path) < 2 or not isinstance(path[1], str):
         raise SweepError(
             f"sweep: unknown parameter {name!r}: parameters are dotted config keys "
-            "section.key, e.g. trap.ellipticity"
+            "section.key, e.g. trap.ellipticity, or a path into a list such as "
+            "particle.spheres[1].radius or particle.semi_axes[0]"
         )
-    section, key = parts
+    section, key = str(path[0]), str(path[1])
     model = _section_model(section)
     if model is None:
         sections = ", ".join(Config.model_fields)
@@ -262,30 +332,88 @@ def _json_safe(value: Any) -> Any:
 
 
 def _set(data: dict, name: str, value: Any) -> dict:
+    """A copy of the config dict with the value at ``name`` (a key, or a path into a list or
+    table that the base config must already hold)."""
     out = copy.deepcopy(data)
-    section, key = name.split(".", 1)
-    sec = out.get(section)
-    out[section] = dict(sec) if isinstance(sec, Mapping) else {}
-    out[section][key] = value
+    path = _path(name)
+    if path is None or len(path) == 2:
+        section, key = name.split(".", 1)
+        sec = out.get(section)
+        out[section] = dict(sec) if isinstance(sec, Mapping) else {}
+        out[section][key] = value
+        return out
+    node: Any = out
+    for depth, comp in enumerate(path):
+        inside = ".".join(str(c) for c in path[:depth])
+        if isinstance(comp, int) and not (isinstance(node, list) and comp < len(node)):
+            held = len(node) if isinstance(node, list) else 0
+            raise SweepError(
+                f"sweep parameter {name!r}: the base config's list {inside} has no item "
+                f"{comp} (it holds {held}); a path into a list needs the item in the base config"
+            )
+        if depth == len(path) - 1:
+            break
+        try:
+            node = node[comp]
+        except (KeyError, TypeError):
+            raise SweepError(
+                f"sweep parameter {name!r}: the base config has no {comp!r} in {inside!r}: "
+                "a path into a list or table needs the base config to hold it"
+            ) from None
+    last = path[-1]
+    if isinstance(last, str) and not isinstance(node, dict):
+        raise SweepError(f"sweep parameter {name!r}: {last!r} is not inside a table")
+    node[last] = value
     return out
+
+
+def _resolved_at(cfg: Config, name: str) -> Any:
+    """The validated config's value at ``name`` (a key or a path)."""
+    node: Any = cfg
+    for comp in _path(name) or name.split("."):
+        node = node[comp] if isinstance(comp, int) else getattr(node, comp)
+    return node
 
 
 def _resolve_one(base_data: dict, name: str, value: Any) -> Any:
     """The value as the validated config holds it (SI); refuses it naming parameter and value."""
     if isinstance(value, list | tuple | Mapping) or value is None:
         raise SweepError(f"sweep parameter {name!r}: value {value!r} is not a single value")
+    path = _path(name)
+    if path is not None and len(path) > 2:
+        # a path into a list (geometry): one item changed alone may not make a valid body
+        # (spheres that overlap until their centres move too), so the value is converted to SI
+        # here and the whole point is validated once all its parameters are set
+        return _si_value(name, value)
     try:
         cfg = parse_config(_set(base_data, name, value), f"(sweep point {name} = {value!r})")
     except ConfigError as exc:
         raise SweepError(f"sweep parameter {name!r}: value {value!r} is refused: {exc}") from None
-    section, key = name.split(".", 1)
-    resolved = getattr(getattr(cfg, section), key)
+    resolved = _resolved_at(cfg, name)
     if isinstance(resolved, bool) or not isinstance(resolved, int | float | str):
         raise SweepError(
             f"sweep parameter {name!r}: value {value!r} resolves to {resolved!r}, "
             "not a number or a string"
         )
     return resolved
+
+
+def _si_value(name: str, value: Any) -> float:
+    """A number (SI) or a quantity string converted to the parameter's SI unit."""
+    from .units import to_si
+
+    if isinstance(value, bool) or not isinstance(value, int | float | str):
+        raise SweepError(f"sweep parameter {name!r}: value {value!r} is not a number or quantity")
+    units = _field_units(name)
+    if units is None:
+        raise SweepError(f"sweep parameter {name!r}: not a numeric config value")
+    try:
+        v = to_si(value, units)
+    except ValueError as exc:
+        raise SweepError(f"sweep parameter {name!r}: value {value!r} is refused: {exc}") from None
+    if not math.isfinite(v):
+        raise SweepError(f"sweep parameter {name!r}: value {value!r} is not finite")
+    return float(v)
 
 
 def _range_values(base_data: dict, name: str, spec: Mapping) -> list:
@@ -345,7 +473,7 @@ def _range_values(base_data: dict, name: str, spec: Mapping) -> list:
     if isinstance(step, str):
         from .units import to_si
 
-        units = _field_units(*name.split(".", 1))
+        units = _field_units(name)
         try:
             step = to_si(step, units or "1")
         except ValueError as exc:
@@ -411,9 +539,7 @@ def plan_sweep(base: Config | Mapping | str | Path, spec: Mapping | None = None)
                 f"sweep parameter {name!r}: values repeat {list(resolved)!r}; a grid "
                 "dimension needs distinct values"
             )
-        params.append(
-            SweepParameter(name, resolved, _field_units(*name.split(".", 1)), _json_safe(values))
-        )
+        params.append(SweepParameter(name, resolved, _field_units(name), _json_safe(values)))
     if mode == "zip":
         lengths = {p.name: len(p.values) for p in params}
         if len(set(lengths.values())) > 1:
