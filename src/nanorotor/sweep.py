@@ -214,9 +214,7 @@ def _field_units(name: str) -> str | None:
         return None
     from typing import get_args
 
-    from .config import _unit_of
-
-    from .config import Unit
+    from .config import Unit, _unit_of
 
     ann: Any = _section_model(str(path[0]))
     for comp in path[1:]:
