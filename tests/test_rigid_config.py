@@ -322,3 +322,62 @@ def test_rigid_run_writes_quaternions_and_mode_energies(tmp_path):
         total = d.mode_energy.sum("mode").values
         assert np.allclose(total, d.energy.values, rtol=5e-3)
         assert d.energy.values[:, -1].sum() < 0.8 * d.energy.values[:, 0].sum()
+
+
+def _cfg(particle, **sections):
+    data = {"particle": particle, **sections}
+    return parse_config(data, "(test)")
+
+
+def test_dimer_frequencies_from_info_are_the_psd_peaks(tmp_path):
+    # issue #14: an 85 + 60 nm dimer in elliptical light; its libration frequencies from
+    # `info --json` against the peaks of the PSD of xi = n_y (about lab z) and eta = n_z (about
+    # lab y) of a cold (1 K) simulated ensemble, to 0.5 %. (A collinear dimer is a symmetric
+    # top about its axis: its lab-x libration is a free spin, omega_x = 0.)
+    from nanorotor import run_ensemble
+    from nanorotor.reproduce.asymmetric import _peak, signal_psd, signal_series
+
+    data = {"particle": DIMER, "trap": {"ellipticity": 0.3}}
+    w = _info(tmp_path, data)["libration_frequencies"]
+    cfg = parse_config(
+        {
+            **data,
+            "environment": {"temperature": 1.0},
+            "run": {"trajectories": 4, "duration": "2 ms", "seed": 5},
+            "output": {"sample_interval": "0.25 us", "variables": ["quaternion"]},
+        }
+    )
+    import xarray as xr
+
+    with xr.open_dataset(run_ensemble(cfg, tmp_path / "d.nc")) as ds:
+        sig = signal_series(ds, cfg)
+    for name, expect in (("eta", w[1]), ("xi", w[2])):
+        f, p = signal_psd(sig[name], 0.25e-6)
+        got = 2 * math.pi * _peak(f, p, expect / (2 * math.pi))
+        assert got == pytest.approx(expect, rel=5e-3), name
+
+
+def test_cluster_dumbbell_runs_as_the_symmetric_top():
+    # issue #13: a general body with two equal moments gives the trajectories of the dumbbell it
+    # describes. The same initial state (quaternion + body rates) through both engines (the
+    # general-body kernel, the symmetric-top kernel), feedback on xi+eta in elliptical light:
+    # the energies agree to 1e-6 relative over 0.5 ms.
+    from nanorotor.ensemble import trajectory_observables
+
+    common = {
+        "trap": {"ellipticity": 0.2},
+        "feedback": {"signal": "xi+eta", "strength": "1e9 s/m^2"},
+        "initial": {
+            "quaternion": [0.70, 0.05, 0.69, 0.08],
+            "body_angular_velocity": [2.0e5, -1.5e5, 3.0e5],
+        },
+        "run": {"trajectories": 1, "duration": "0.5 ms"},
+        "output": {"sample_interval": "5 us", "variables": ["energy", "p_y", "p_z"]},
+    }
+    top = trajectory_observables(_cfg({"shape": "dumbbell"}, **common), np.arange(1))
+    body = trajectory_observables(_cfg(DUMBBELL_CLUSTER, **common), np.arange(1))
+    assert top["energy"][0, 0] > 10.0  # a state far from equilibrium, and cooled
+    assert top["energy"][0, -1] < 0.9 * top["energy"][0, 0]
+    assert np.max(np.abs(body["energy"] / top["energy"] - 1)) < 1e-6
+    for key in ("p_y", "p_z"):
+        assert np.max(np.abs(body[key] - top[key])) < 1e-6

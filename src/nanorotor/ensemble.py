@@ -170,18 +170,21 @@ def integrate_rigid_states(
         from .integrators.reference_rigid import integrate_rigid
 
         return integrate_rigid(system.rotor, q0, pi0, times, system.feedback)
-    from .integrators.fast_rigid import integrate_rigid_system
+    from .integrators.fast_rigid import integrate_rigid_fast
     from .streams import noise_rng_states
 
     rng = noise_rng_states(config.run.seed, idx) if noisy else None
-    return integrate_rigid_system(
-        system,
+    return integrate_rigid_fast(
+        system.rotor,
+        system.feedback,
         q0,
         pi0,
         times,
         steps_per_period=config.run.steps_per_period,
+        temperature=system.temperature,
         workers=workers,
         rng_state=rng,
+        noise=system.noise if noisy else None,
         integrator=config.run.integrator,
     )
 

@@ -476,7 +476,7 @@ class ChunkStore:
             return self.failure(final, needed, cause)
 
         with netcdf_writer(tmp, chunk_file_bytes(arrays), failure) as f:
-            n_times = next((a.shape[1] for a in arrays.values() if a.ndim == 2), 1)
+            n_times = next((a.shape[1] for a in arrays.values() if a.ndim >= 2), 1)
             f.dimensions = {"trajectory": n_traj, "time": n_times}
             f.attrs["start"] = start
             for name, arr in arrays.items():

@@ -208,6 +208,24 @@ class RigidSystem:
             "[Gamma_x, Gamma_y, Gamma_z] (1/s) at the configured pressure"
         )
 
+    @property
+    def noise(self):
+        """The run's :class:`~nanorotor.noise.rigid_noise.RigidNoise`: per-axis gas damping at
+        the gas temperature, shot noise at the trap's wavelength when switched on."""
+        from .noise.rigid_noise import RigidNoise
+
+        shot = self.trap.wavelength if self.environment.shot_noise else None
+        return RigidNoise(self.gas_damping, self.gas_temperature, shot)
+
+    @property
+    def shot_noise_heating_rate(self) -> float:
+        """d<eps>/dt (K/s) from photon recoil at the equilibrium orientation (0 when off)."""
+        if not self.environment.shot_noise:
+            return 0.0
+        from .noise.rigid_noise import rigid_shot_noise_heating_rate
+
+        return float(rigid_shot_noise_heating_rate(self.rotor, self.trap.wavelength))
+
     def replace(self, **changes) -> RigidSystem:
         from dataclasses import replace
 

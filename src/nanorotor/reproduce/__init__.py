@@ -1,4 +1,5 @@
-"""Reproduce the paper: ``nanorotor reproduce fig2|fig3|fig4|fig5|checks|noise|all``."""
+"""Reproduce the paper: ``nanorotor reproduce fig2|fig3|fig4|fig5|checks|noise|asymmetric|all``
+(``asymmetric`` goes beyond the paper: a triaxial body with three librations)."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ TARGET_MODULES = {
     "fig5": "fig5",
     "checks": "checks",
     "noise": "sec5_noise",  # Sec. V: gas and shot noise
+    "asymmetric": "asymmetric",  # beyond the paper: a triaxial body, three librations
 }
 TARGETS = tuple(TARGET_MODULES)
 #: the paper's counts (Fig. 3: 12,000 runs; Fig. 4(b): 1000 per point; single trajectories)
@@ -25,6 +27,7 @@ DEFAULT_TRAJECTORIES = {
     "fig5": 1,
     "checks": 200,
     "noise": 1000,
+    "asymmetric": 100,
 }
 
 
