@@ -309,11 +309,28 @@ def _rigid_quantities(cfg: Config, s) -> dict[str, Quantity]:
         q["polarizability relative accuracy (estimated)"] = (p.polarizability_error, "1")
     if max(w) > 0 and min(w) >= 0:
         q["hbar omega_max / k_B"] = (sc.hbar * max(w) / sc.k, "K")
+        from .integrators.fast_rigid import rigid_feedback_depth, rigid_step
+
+        dt, per_sample = rigid_step(
+            rotor,
+            s.feedback,
+            cfg.output.sample_interval,
+            steps_per_period=cfg.run.steps_per_period,
+            temperature=s.temperature,
+        )
+        q["feedback depth (general body)"] = (
+            rigid_feedback_depth(rotor, s.feedback, s.temperature),
+            "1",
+        )
+        q["steps per period (fast engine)"] = (s.period / dt, "1")
+        q["time step (fast engine)"] = (dt, "s")
     env = s.environment
     if env.pressure > 0:
         q["pressure"] = (env.pressure, "Pa")
         q["gas temperature"] = (s.gas_temperature, "K")
         q["gas damping (Gamma_x, Gamma_y, Gamma_z), body axes"] = (list(s.gas_damping), "1/s")
+    if env.shot_noise:
+        q["shot-noise heating of eps at equilibrium"] = (s.shot_noise_heating_rate, "K/s")
     return q
 
 
