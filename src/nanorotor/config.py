@@ -141,6 +141,7 @@ class FeedbackConfig(_Section):
     detection_noise: NoisePSD = Field(default=0.0, ge=0)
     delay: Time = Field(default=0.0, ge=0)
     detector: Literal["ideal", "pbs45", "split"] = "ideal"
+    clip_modulation: bool = True
 
     @model_validator(mode="after")
     def _detector_signal(self) -> FeedbackConfig:
@@ -168,6 +169,7 @@ class FeedbackConfig(_Section):
             self.detection_noise,
             self.delay,
             self.detector,
+            clip_modulation=self.clip_modulation,
         )
 
 

@@ -6,7 +6,8 @@ The laser power, hence the potential U and its torque, is multiplied by (paper E
 
 where q q' is the measured signal (nanorotor.feedback.signals) and R the particle's feedback
 length (the sphere radius of a dumbbell). A laser's power cannot be negative, so m is clipped
-at 0; results count the clipped samples.
+at 0; results count the clipped samples. ``clip_modulation=False`` lets m go below 0 (the
+paper's equations as written, which may be what its simulations did; not a physical laser).
 """
 
 from __future__ import annotations
@@ -47,12 +48,15 @@ class Feedback:
     detector: str = "ideal"
     #: the detector's calibrated response (detection.detector_quadratic_form); set by System
     detector_form: tuple[float, ...] | None = None
+    #: False: m = 1 + chi R^2 q q' may go below 0 (an inverted potential; not a real laser)
+    clip_modulation: bool = True
 
     def clip_bounds(self) -> tuple[float, float]:
-        """(m_min, m_max) of the clipped modulation."""
+        """(m_min, m_max) of the clipped modulation (m_min = -inf when not clipped at 0)."""
+        floor = 0.0 if self.clip_modulation else -math.inf
         if self.max_modulation is None:
-            return 0.0, math.inf
-        return max(0.0, 1.0 - self.max_modulation), 1.0 + self.max_modulation
+            return floor, math.inf
+        return max(floor, 1.0 - self.max_modulation), 1.0 + self.max_modulation
 
     def __post_init__(self) -> None:
         allowed = {"ideal": None, "pbs45": "py", "split": "pz"}

@@ -7,7 +7,8 @@
   (nanorotor.feedback.signals), so s = 1 + chi R^2 q q' = 1 + c.L is affine in L and
   ds/dt = (c.tau) s with tau = n x F. Hence s(t) = s0 exp(k t), k = c.tau, and
   L(h) = L0 + tau s0 (exp(k h) - 1)/k, exactly. s keeps its sign during the kick, so the clip
-  m = max(0, s) is exact as well: when s0 <= 0 the kick applies no torque.
+  m = max(0, s) is exact as well: when s0 <= 0 the kick applies no torque (unclipped, with
+  m_lo < 0, the same formula holds for s0 < 0).
 
 Both flows conserve |n| and L.n exactly (docs/integrator.md).
 """
@@ -126,9 +127,9 @@ def kick_exact(
 
     s = 1 + shift + c.L with c.L = chi R^2 q q' (q q' = g(n).n' is affine in L) obeys
     ds/dt = k s, k = c.tau, so s = s0 exp(k t) and L(tk) = L0 + tau s0 (exp(k tk) - 1)/k. s keeps
-    its sign, so the clip at 0 is exact; with a modulation limit the kick's mean modulation
-    s0 (exp(k tk) - 1)/(k tk) is clipped to [m_lo, m_hi] (crossings within a kick are not
-    resolved). ``shift`` is the
+    its sign, so the clip at 0 is exact (m_lo < 0, unclipped: a negative s is followed exactly);
+    with a modulation limit the kick's mean modulation s0 (exp(k tk) - 1)/(k tk) is clipped to
+    [m_lo, m_hi] (crossings within a kick are not resolved). ``shift`` is the
     detection noise times chi R^2, constant over the kick; (wpy, wpz, wxi, weta) and det are
     the signal's compiled form (nanorotor.feedback.compiled)."""
     fx = a2c2 * nx
@@ -142,7 +143,7 @@ def kick_exact(
     wz = nx * gy - ny * gx
     s0 = 1.0 + shift + gain * (wx * Lx + wy * Ly + wz * Lz)
     mean = 0.0  # laser off: s keeps its sign during the kick
-    if s0 > 0.0:
+    if s0 > 0.0 or m_lo < 0.0:  # m_lo < 0: unclipped, s = s0 exp(k t) of either sign
         x = gain * (wx * tx + wy * ty + wz * tz) * tk
         mean = s0 * (math.expm1(x) / x if abs(x) > 1e-12 else 1.0 + 0.5 * x)
     f = tk * min(max(mean, m_lo), m_hi)  # the mean modulation over the kick, clipped

@@ -469,7 +469,8 @@ def integrate_ensemble(
     ``shot_noise`` = (sqrt(2 K) (alpha_z - alpha_x), E0 cos th, E0 sin th), K = hbar k^3/(24 pi
     eps0), adds the photon-recoil kick. ``rng_state`` (N, 4) uint64 xoshiro256+ states (one
     stream per trajectory, nanorotor.streams) is required with noise and advanced in
-    place. ``modulation_bounds`` = (m_min, m_max) clips the feedback modulation.
+    place. ``modulation_bounds`` = (m_min, m_max) clips the feedback modulation (m_min < 0, e.g.
+    -inf: the modulation may go negative).
     ``detection_noise``: one-sided PSD (s^-2/Hz) of white noise on the measured q q' (held
     for a step, variance PSD / (2 dt)); ``delay`` (s): the modulation uses the signal measured
     that long before (0, or at least ``composition.min_delay_steps()`` steps).
@@ -503,10 +504,8 @@ def integrate_ensemble(
         raise ValueError("chi_values must be finite and >= 0")
     method = _composition(composition)
     m_lo, m_hi = (float(v) for v in modulation_bounds)
-    if not (0.0 <= m_lo <= 1.0 <= m_hi):
-        raise ValueError(
-            f"modulation_bounds must satisfy 0 <= min <= 1 <= max, got {modulation_bounds}"
-        )
+    if not (m_lo <= 1.0 <= m_hi):
+        raise ValueError(f"modulation_bounds must satisfy min <= 1 <= max, got {modulation_bounds}")
     g_perp, g_par = (float(v) for v in gas_damping)
     if g_perp < 0 or g_par < 0 or gas_kT < 0:
         raise ValueError("gas damping rates and gas_kT must be >= 0")
