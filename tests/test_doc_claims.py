@@ -21,6 +21,7 @@ from scipy import constants as sc
 from nanorotor.ensemble import chunk_result
 from nanorotor.models import small_angle as sa
 from nanorotor.reproduce.common import THETA_ELLIPTICAL, paper_config
+from nanorotor.reproduce.fig4 import ramp_schedule
 from nanorotor.state import energy_vector
 from nanorotor.system import System
 from nanorotor.trap import Trap
@@ -237,3 +238,47 @@ def test_no_escape_at_760_torr_up_to_chi_1e11():
     m, se = _mean_se(late.ravel())
     _within(m, se, 440.4, 9.1)
     assert m < 602.5 - 4 * se
+
+
+# ------------------------------------------------------------------------------------------
+# docs/reproduction.md: Fig. 4(a), the chi ramp
+# ------------------------------------------------------------------------------------------
+
+
+def test_fig4a_final_energies_follow_the_late_time_law():
+    """docs/reproduction.md, Fig. 4(a): trajectory 0 after 80 ms of the ramp (x10 every ms from
+    3 ms) stopped at 1e12 s/m^2 (last step at 7 ms) is at 5.4e-5 K (5.365e-5), "cooling slows to
+    eps ~ 1/t"; continued to 1e18 s/m^2 (last step at 13 ms) it is at 5.8e-11 K (5.845e-11).
+
+    Second route: once chi is constant the cycle-averaged powers (Eqs. 29-30) are quadratic in
+    the mode energies and proportional to chi, so on the flow's attracting ray
+    eps(t) -> 1/(c chi (t - t_end)), whatever the state at the ramp's end. Hence, on every
+    trajectory, eps(40 ms)/eps(80 ms) = (80 - t_end)/(40 - t_end) (2.212 and 2.481) and
+    eps_1e18(80 ms)/eps_1e12(80 ms) = 1e-6 x 73/67. Checked on 8 other trajectories (1 ... 8):
+    the time ratio to 5 % each and 0.5 % in the median (an eps ~ 1/t from t = 0 would give 2.0,
+    10 % off; measured: 7 within 0.2 %, one at 2.7 %, still approaching the ray at 1e12), the
+    chi ratio to 10 % each and 0.5 % in the median (measured: 7 within 0.15 %, the same one at
+    6.7 %), and the documented pair against the same chi ratio (1 %).
+    The documented 5.365e-5 K is one trajectory's value: it must lie within 4 standard
+    deviations of the 8 trajectories' values (spread ~10 %, measured 4.4-5.7e-5 K)."""
+    finals = {}
+    for stop, t_end in ((1e12, 7.0), (1e18, 13.0)):
+        cfg = paper_config(
+            run={"trajectories": 20000, "seed": 1},
+            trap={"ellipticity": THETA_ELLIPTICAL},
+            feedback={"signal": "xi+eta", "schedule": ramp_schedule(stop=stop)},
+            output={"sample_interval": "10 ms", "variables": ["energy"]},
+        )
+        e = _energies(cfg, 1, 8)  # samples at 0, 10, ..., 80 ms
+        ratio, law_t = e[:, 4] / e[:, 8], (80 - t_end) / (40 - t_end)
+        np.testing.assert_allclose(ratio, law_t, rtol=0.05)
+        assert np.median(ratio) == pytest.approx(law_t, rel=0.005)
+        finals[stop] = e[:, 8]
+    law = 1e-6 * (80 - 7.0) / (80 - 13.0)
+    chi_ratio = finals[1e18] / finals[1e12]
+    np.testing.assert_allclose(chi_ratio, law, rtol=0.1)
+    assert np.median(chi_ratio) == pytest.approx(law, rel=0.005)
+    assert 5.845e-11 / 5.365e-5 == pytest.approx(law, rel=0.01)
+    for stop, doc in ((1e12, 5.365e-5), (1e18, 5.845e-11)):
+        f = finals[stop]
+        assert abs(doc - f.mean()) < 4 * f.std(ddof=1), (stop, doc, f)
