@@ -2,8 +2,9 @@
 ``[feedback] clip_modulation = false``): m = 1 + chi R^2 q q' is allowed below 0.
 
 Checked against DOP853 on the plain vector-form equations with m unclipped, written here (it
-shares no code with the kernel's exact kicks), and against the closed form of the kick at fixed
-orientation, whose negative-s branch the clipped kernel never takes.
+shares no code with the kernel's exact kicks), against the closed form of the kick at fixed
+orientation, whose negative-s branch the clipped kernel never takes, and the reference route
+(run.method = "reference") against the same DOP853.
 """
 
 from __future__ import annotations
@@ -11,12 +12,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from nanorotor import parse_config
 from nanorotor.feedback import Feedback
 from nanorotor.integrators.fast import integrate_vector
 from nanorotor.integrators.flows import kick_exact
+from nanorotor.integrators.reference import integrate_reference
 from nanorotor.state import energy_vector
 from nanorotor.system import System
 from nanorotor.thermal import thermal_states
@@ -125,3 +128,24 @@ def test_config_key_reaches_the_feedback():
         -1.0,
         3.0,
     )
+
+
+@pytest.mark.parametrize("form", ["vector", "euler"])
+def test_reference_route_honours_the_option(form):
+    """run.method = "reference" (scipy on the vector or Euler-angle form) with the modulation
+    unclipped agrees with the unclipped DOP853 above to 1e-7 in energy, and differs from the
+    clipped reference route (same states, chi = 3e10, 50 us) by > 5 %."""
+    chi = 3e10
+    s = _system(Feedback("py", chi, clip_modulation=False))
+    clipped = _system(Feedback("py", chi))
+    states = thermal_states(s, range(2), 21)
+    n0, L0 = states.to_vector(s)
+    t = np.linspace(0.0, 0.05e-3, 5)
+    n, L = integrate_reference(s, states, t, form=form)
+    nc, Lc = integrate_reference(clipped, states, t, form=form)
+    rn, rL, _ = _dop853_unclipped(s, chi, n0, L0, t)
+    e = energy_vector(n, L, s.inertia_perp, s.depth, 0.0)
+    ec = energy_vector(nc, Lc, s.inertia_perp, s.depth, 0.0)
+    er = energy_vector(rn, rL, s.inertia_perp, s.depth, 0.0)
+    assert np.max(np.abs(e / er - 1)) < 1e-7
+    assert np.max(np.abs(ec / er - 1)) > 0.05

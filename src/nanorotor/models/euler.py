@@ -39,6 +39,7 @@ def make_rhs(system: System, omega3: float):
     fb = system.feedback
     sig = fb.signal if fb.active else "none"
     times, values = fb.strength_table()
+    lo, hi = fb.clip_bounds()
     wc = I_z / I_x * omega3
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
@@ -50,7 +51,7 @@ def make_rhs(system: System, omega3: float):
             nd = axis_rate_from_angles(a, b, ad, bd)
             qq = float(fb.product(n, nd))
             i = int(np.searchsorted(times, t, side="right")) - 1
-            m = max(0.0, 1.0 + values[max(i, 0)] * R2 * qq)
+            m = min(max(1.0 + values[max(i, 0)] * R2 * qq, lo), hi)
         dU_da, dU_db = potential_gradient(a, b, A, th)
         add = -2.0 * ad * bd * cb / sb + bd / sb * wc - m * dU_da / (I_x * sb * sb)
         bdd = sb * (ad * ad * cb - ad * wc) - m * dU_db / I_x

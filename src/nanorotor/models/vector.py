@@ -2,7 +2,8 @@
 
     n' = (L x n) / I_x,     L' = m(t) n x F(n),     F = -grad U = 2A (cos^2 th n_x, sin^2 th n_y, 0)
 
-with m(t) = max(0, 1 + chi(t) R^2 q q') the feedback modulation (Eqs. 20-21). State y = (n, L).
+with m(t) = max(0, 1 + chi(t) R^2 q q') the feedback modulation (Eqs. 20-21; within
+``Feedback.clip_bounds()``: max_modulation, clip_modulation). State y = (n, L).
 """
 
 from __future__ import annotations
@@ -43,7 +44,8 @@ def rhs(t: float, y: np.ndarray, system: System) -> np.ndarray:
     fb = system.feedback
     if fb.active:
         chi = float(fb.strength_at(t))
-        m = max(0.0, 1.0 + chi * system.feedback_length**2 * float(fb.product(n, ndot)))
+        lo, hi = fb.clip_bounds()
+        m = min(max(1.0 + chi * system.feedback_length**2 * float(fb.product(n, ndot)), lo), hi)
     Ldot = m * torque(n, system.depth, system.ellipticity)
     return np.concatenate([ndot, Ldot])
 
@@ -59,6 +61,7 @@ def make_rhs(system: System):
     active = fb.active
     qq_of = fb.measured.scalar_product()
     times, values = fb.strength_table()
+    lo, hi = fb.clip_bounds()
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         nx, ny, nz, Lx, Ly, Lz = y
@@ -69,7 +72,7 @@ def make_rhs(system: System):
         if active:
             qq = qq_of(nx, ny, nz, dx, dy, dz)
             i = int(np.searchsorted(times, t, side="right")) - 1
-            m = max(0.0, 1.0 + values[max(i, 0)] * R2 * qq)
+            m = min(max(1.0 + values[max(i, 0)] * R2 * qq, lo), hi)
         Fx, Fy = 2 * A * c2 * nx * m, 2 * A * s2 * ny * m
         # n x F with F_z = 0
         return np.array([dx, dy, dz, -nz * Fy, nz * Fx, nx * Fy - ny * Fx])
