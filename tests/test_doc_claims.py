@@ -186,8 +186,9 @@ def test_eta_alone_heats():
     N = 100
     with np.errstate(over="ignore", invalid="ignore"):
         e = _energies(cfg, 200, N)
-        hotter80 = float(np.mean(e[:, 80] > e[:, 0]))
-        hotter320 = float(np.mean(e[:, -1] > e[:, 0]))
+        # a trajectory that left the trap may run away to inf/NaN: it counts as hotter
+        hotter80 = float(np.mean(~(e[:, 80] <= e[:, 0])))
+        hotter320 = float(np.mean(~(e[:, -1] <= e[:, 0])))
     for got, doc in ((hotter80, 0.565), (hotter320, 0.79)):
         band = 4 * math.sqrt(doc * (1 - doc) * (1 / N + 1 / 200))
         assert abs(got - doc) < band, (got, doc, band)

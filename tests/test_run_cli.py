@@ -45,6 +45,24 @@ def _beside(out: Path) -> list[str]:
     return sorted(p.name for p in out.parent.iterdir())
 
 
+def _only_results_and_figures(out: Path) -> None:
+    """Beside the results file: its figures (at least the energy summary and the trajectory
+    figure, tip_y and tip_z being default variables), each a valid non-empty PNG or PDF, and
+    nothing else (no checkpoints, lock or partial file)."""
+    names = _beside(out)
+    stem = out.stem
+    assert out.name in names
+    figures = [n for n in names if n != out.name]
+    assert {f"{stem}_energy.png", f"{stem}_trajectory0.png"} <= set(figures), names
+    for name in figures:
+        assert name.startswith(stem + "_") and name.endswith((".png", ".pdf")), names
+        if name.endswith(".png"):
+            _check_png(out.with_name(name))
+        else:
+            data = out.with_name(name).read_bytes()
+            assert data[:5] == b"%PDF-" and len(data) > 1000, name
+
+
 @pytest.fixture(scope="module")
 def config_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("cfg") / "run.toml"
@@ -70,13 +88,10 @@ def _check_png(path: Path) -> None:
 
 
 def test_run_writes_results_and_figures(reference):
-    """Exit 0, the results file with every trajectory and sample, the energy summary and the
-    trajectory figure (tip_y, tip_z are among the default variables) as non-empty PNGs, and
-    nothing else beside them (no checkpoints, lock or partial file)."""
+    """Exit 0, the results file with every trajectory and sample, and beside it only its
+    figures, valid and non-blank."""
     out = reference
-    assert _beside(out) == ["res.nc", "res_energy.png", "res_trajectory0.png"]
-    for name in ("res_energy.png", "res_trajectory0.png"):
-        _check_png(out.with_name(name))
+    _only_results_and_figures(out)
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         assert ds.sizes["trajectory"] == N_TRAJ and ds.sizes["time"] == S
         e = ds["energy"].values
@@ -123,8 +138,7 @@ def test_resume_reuses_the_checkpoints(tmp_path, config_file, reference, monkeyp
     assert res.exit_code == 0, text
     assert computed == [(2, 3), (4, 5)]  # chunk 0 (trajectories 0, 1) came from its checkpoint
     assert out.read_bytes() == reference.read_bytes()
-    assert _beside(out) == ["res.nc", "res_energy.png", "res_trajectory0.png"]
-    _check_png(tmp_path / "res_energy.png")
+    _only_results_and_figures(out)
 
     # --resume on the finished file: kept as it is, nothing computed
     computed.clear()
