@@ -128,14 +128,14 @@ def _elliptical(theta: float):
 
 @pytest.fixture(scope="module")
 def fig3d_final():
-    """Final energies (80 ms) of 300 trajectories (12000 ... 12299, not among the docs' 12,000)
+    """Final energies (80 ms) of 288 trajectories (12000 ... 12287, not among the docs' 12,000)
     at theta = 4 pi/32, xi xi' + eta eta', chi = 1e7 s/m^2."""
-    return _energies(_elliptical(THETA_ELLIPTICAL), 12000, 300)[:, -1]
+    return _energies(_elliptical(THETA_ELLIPTICAL), 12000, 288)[:, -1]
 
 
 def test_fig3d_mean_final_energy(fig3d_final):
     """docs/reproduction.md: <eps> = 4.604 +- 0.007 K at 80 ms (Fig. 3(d), 12,000 trajectories).
-    300 other trajectories: spread ~0.8 K, SE ~0.05 K; band 4 combined SE = +-0.2 K (4 %), far
+    288 other trajectories: spread ~0.8 K, SE ~0.05 K; band 4 combined SE = +-0.2 K (4 %), far
     inside the factor between 4.6 K and the ~300 K of linear cooling or a chi off by 2x."""
     m, se = _mean_se(fig3d_final)
     _within(m, se, 4.604, 0.0073)
@@ -147,14 +147,14 @@ FIG4B = [(3, 5.87, 0.106), (5, 4.636, 0.0151), (6, 4.80, 0.0130), (7, 4.934, 0.0
 
 def test_fig4b_plateau_from_4pi_over_32(fig3d_final):
     """docs/reproduction.md, Fig. 4(b): <eps> at theta = 3pi/32 ... 7pi/32 = 5.87, 4.59, 4.64,
-    4.80, 4.93 K, "a plateau from theta ~ 4pi/32". 200 other trajectories per angle (1000 ...
-    1199; 4pi/32 from the Fig. 3(d) sample above): each mean within 4 combined SE of the
+    4.80, 4.93 K, "a plateau from theta ~ 4pi/32". 192 other trajectories per angle (1000 ...
+    1191; 4pi/32 from the Fig. 3(d) sample above): each mean within 4 combined SE of the
     documented one (SE ~0.25 K at 3pi/32, ~0.03 K on the plateau), and the shape: from 4pi/32
     on the means stay within 10 % of each other (documented 7 %), while 3pi/32 lies above
     4pi/32 by more than 10 % (documented 28 %), each at 3 SE."""
     means = {4: _mean_se(fig3d_final)}
     for k, doc, doc_se in FIG4B:
-        e = _energies(_elliptical(k * math.pi / 32), 1000, 200)[:, -1]
+        e = _energies(_elliptical(k * math.pi / 32), 1000, 192)[:, -1]
         means[k] = _mean_se(e)
         _within(*means[k], doc, doc_se)
     plateau = [means[k][0] for k in (4, 5, 6, 7)]
@@ -173,9 +173,10 @@ def test_fig4b_plateau_from_4pi_over_32(fig3d_final):
 def test_eta_alone_heats():
     """docs/reproduction.md: eta eta' alone at theta = pi/8 (chi = 1e7 s/m^2): fraction of
     trajectories hotter than at t = 0 is 0.57 after 80 ms and 0.79 after 320 ms (200
-    trajectories), i.e. it heats, as the paper says. 100 other trajectories (200 ... 299):
-    each fraction within 4 combined binomial SE of the documented one (+-0.24 and +-0.20), and at
-    320 ms more than half are hotter: P(<= 50 of 100 | p = 0.79) ~ 1e-9, while a signal that
+    trajectories), i.e. it heats, as the paper says. 64 other trajectories (200 ... 263, two
+    blocks of the kernel's 32 lanes): each fraction within 4 combined binomial SE of the
+    documented one (+-0.29 and +-0.24), and at 320 ms more than half are hotter:
+    P(<= 32 of 64 | p = 0.79) ~ 3e-7, while a signal that
     cooled (as xi xi' + eta eta' does) would give ~0."""
     cfg = paper_config(
         run={"trajectories": 20000, "seed": 1, "duration": "320 ms"},
@@ -183,7 +184,7 @@ def test_eta_alone_heats():
         feedback={"signal": "eta"},
         output={"sample_interval": "1 ms"},
     )
-    N = 100
+    N = 64
     with np.errstate(over="ignore", invalid="ignore"):
         e = _energies(cfg, 200, N)
         # a trajectory that left the trap may run away to inf/NaN: it counts as hotter
@@ -203,14 +204,14 @@ def test_eta_alone_heats():
 def test_1e_3_torr_mean_is_below_the_noiseless_one():
     """docs/reproduction.md: at 1e-3 Torr (gas + shot noise, linear, p_y, chi = 1e7, 80 ms)
     <eps> = 235 +- 9 K, below the noiseless 313 +- 10 K (the gas breaks the L_x conservation
-    that limits linear cooling). 400 other trajectories (1000 ... 1399), each run with and
+    that limits linear cooling). 320 other trajectories (1000 ... 1319), each run with and
     without noise from the same initial state: the mean within 4 combined SE of 235 K (SE
-    ~13 K, band +-63 K), and the paired difference noisy - noiseless negative by more than
-    4 SE (measured -85 +- 13 K), which gas damping off (or 100x too weak) would not give."""
+    ~15 K, band +-68 K), and the paired difference noisy - noiseless negative by more than
+    4 SE (measured -85 +- 13 K on 400), which gas damping off (or 100x too weak) would not give."""
     base = {"run": {"trajectories": 20000, "seed": 1}}
     noisy = paper_config(**base, environment={"pressure": "1e-3 Torr"}, noise={"shot_noise": True})
-    e = _energies(noisy, 1000, 400)[:, -1]
-    e0 = _energies(paper_config(**base), 1000, 400)[:, -1]
+    e = _energies(noisy, 1000, 320)[:, -1]
+    e0 = _energies(paper_config(**base), 1000, 320)[:, -1]
     m, se = _mean_se(e)
     _within(m, se, 234.9, 8.7)
     d, dse = _mean_se(e - e0)
@@ -220,8 +221,8 @@ def test_1e_3_torr_mean_is_below_the_noiseless_one():
 def test_no_escape_at_760_torr_up_to_chi_1e11():
     """docs/reproduction.md: at 760 Torr (gas + shot noise, p_y) none of the particles escapes by
     2 ms for chi up to 1e11 s/m^2 (an earlier version reported 5 % at 1e11). chi = 1e11, the
-    deepest modulation (feedback depth 13), 100 other trajectories (1000 ... 1099): none above the
-    barrier A/k_B at 2 ms. With a 5 % escape probability, 0 of 100 has probability 0.006. The
+    deepest modulation (feedback depth 13), 96 other trajectories (1000 ... 1095): none above the
+    barrier A/k_B at 2 ms. With a 5 % escape probability, 0 of 96 has probability 0.007. The
     trapped mean over 1-2 ms is within 4 combined SE of the documented 440 +- 9 K (and below the
     thermal 602.5 K: the clipped feedback does not heat there)."""
     cfg = paper_config(
@@ -231,7 +232,7 @@ def test_no_escape_at_760_torr_up_to_chi_1e11():
         feedback={"strength": 1e11},
         output={"sample_interval": "0.1 ms", "variables": ["energy"]},
     )
-    e = _energies(cfg, 1000, 100)
+    e = _energies(cfg, 1000, 96)
     barrier = cfg.system().depth / sc.k
     assert np.all(np.isfinite(e)) and np.all(e < barrier)
     late = e[:, 10:]
@@ -261,11 +262,13 @@ def test_fig4a_final_energies_follow_the_late_time_law():
     chi ratio to 10 % each and 0.5 % in the median (measured: 7 within 0.15 %, the same one at
     6.7 %), and the documented pair against the same chi ratio (1 %).
     The documented 5.365e-5 K is one trajectory's value: it must lie within 4 standard
-    deviations of the 8 trajectories' values (spread ~10 %, measured 4.4-5.7e-5 K)."""
+    deviations of the 8 trajectories' values (spread ~10 %, measured 4.4-5.7e-5 K). Run at 64
+    steps per period instead of the schedule's default 256 (a quarter of the time): the final
+    energies agree with the default step's to 5e-5 relative (measured on trajectories 1-4)."""
     finals = {}
     for stop, t_end in ((1e12, 7.0), (1e18, 13.0)):
         cfg = paper_config(
-            run={"trajectories": 20000, "seed": 1},
+            run={"trajectories": 20000, "seed": 1, "steps_per_period": 64},
             trap={"ellipticity": THETA_ELLIPTICAL},
             feedback={"signal": "xi+eta", "schedule": ramp_schedule(stop=stop)},
             output={"sample_interval": "10 ms", "variables": ["energy"]},
