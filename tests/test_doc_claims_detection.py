@@ -21,7 +21,10 @@ from nanorotor import detection as det
 from nanorotor.particle import Dumbbell
 from nanorotor.trap import Trap
 
-PARTICLE = Dumbbell(radius=85e-9, density=2000.0, refractive_index=1.458)
+# the equivalent-spheroid polarizability, the model docs/detection.md's table was derived with
+PARTICLE = Dumbbell(
+    radius=85e-9, density=2000.0, refractive_index=1.458, polarizability_model="spheroid"
+)
 TRAP = Trap(wavelength=1550e-9, power=0.5, numerical_aperture=0.45)
 LAM, NA = 1550e-9, 0.45
 K = 2 * math.pi / LAM

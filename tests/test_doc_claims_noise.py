@@ -18,7 +18,8 @@ from nanorotor import noise
 from nanorotor.particle import Dumbbell
 from nanorotor.trap import Trap
 
-PAPER = Dumbbell(85e-9, 2000.0, 1.458)
+# the equivalent-spheroid polarizability, the model docs/noise.md's numbers were derived with
+PAPER = Dumbbell(85e-9, 2000.0, 1.458, "spheroid")
 #: molar masses (g/mol): IUPAC atomic weights (N2 = 2 x 14.0067, He 4.002602) and the U.S.
 #: Standard Atmosphere (1976) dry air, 28.9644
 M_N2, M_AIR, M_HE = 28.0134, 28.9644, 4.002602

@@ -505,6 +505,7 @@ class Config(_Section):
                 ("feedback.detector", fb.detector != "ideal"),
                 ("feedback.delay", fb.delay > 0),
                 ("feedback.detection_noise", fb.detection_noise > 0),
+                ("feedback.clip_modulation = false", not fb.clip_modulation),
             )
             if on
         ]
