@@ -231,6 +231,14 @@ BAD = [
         ["density and refractive_index do not apply"],
     ),
     ({"particle": {"shape": "rigid", "mass": 1e-17}}, ["needs moments_of_inertia"]),
+    (
+        {"particle": TABLE_BODY, "initial": {"alpha": 0.1, "beta": 1.5}},
+        ["initial", "quaternion and body_angular_velocity"],
+    ),
+    (
+        {"particle": TABLE_BODY, "feedback": {"signal": "py", "delay": "1 us"}},
+        ["feedback.delay", "ideal, instantaneous detector"],
+    ),
 ]
 
 

@@ -514,6 +514,11 @@ class Config(_Section):
                 f"{', '.join(unsupported)}: the general-body engine models an ideal, "
                 f"instantaneous detector; shape = {p.shape!r} needs the defaults"
             )
+        if self.initial is not None and not self.initial.by_quaternion:
+            raise ValueError(
+                f"initial: a {p.shape} body's state is given by quaternion and "
+                "body_angular_velocity (the Euler angles are the symmetric top's)"
+            )
         if self.trap.angular_frequency is not None:
             raise ValueError(
                 "trap.angular_frequency is the symmetric top's shortcut; a general body's "
