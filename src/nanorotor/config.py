@@ -229,11 +229,51 @@ class RunConfig(_Section):
 OUTPUT_VARIABLES = SERIES_VARIABLES
 
 
+#: what ``statistics``, ``final``, ``psd`` and ``variables`` may name: the series of the
+#: results contract and the detector traces (nanorotor.outputs.detector.DETECTOR_SIGNALS)
+REDUCIBLE_VARIABLES = (*SERIES_VARIABLES, "p45", "px")
+PRECISIONS = ("float64", "float32")
+
+
 class OutputConfig(_Section):
+    """``[output]``: per-trajectory series (``variables``) and, optional (docs/outputs.md),
+    reductions computed while the trajectories run: ``statistics`` (mean, std, quantiles over
+    trajectories at every sample), ``final`` (value at the last sample), ``psd`` (ensemble
+    mean Welch PSD with segments of ``psd_window``); ``precision`` of the written series.
+    Unset keys stay out of the resolved config (a config without them is today's)."""
+
     sample_interval: Time = Field(default=1e-6, gt=0)
-    variables: list[Literal[OUTPUT_VARIABLES]] = Field(  # type: ignore[valid-type]
+    variables: list[Literal[REDUCIBLE_VARIABLES]] = Field(  # type: ignore[valid-type]
         default_factory=lambda: list(OUTPUT_VARIABLES)
     )
+    statistics: list[Literal[REDUCIBLE_VARIABLES]] | None = None  # type: ignore[valid-type]
+    final: list[Literal[REDUCIBLE_VARIABLES]] | None = None  # type: ignore[valid-type]
+    psd: list[Literal[REDUCIBLE_VARIABLES]] | None = None  # type: ignore[valid-type]
+    psd_window: Time | None = Field(default=None, gt=0)
+    precision: Literal[PRECISIONS] | None = None  # type: ignore[valid-type]
+
+    @model_validator(mode="after")
+    def _unique(self) -> OutputConfig:
+        for key in ("variables", "statistics", "final", "psd"):
+            names = getattr(self, key) or []
+            twice = sorted({v for v in names if names.count(v) > 1})
+            if twice:
+                raise ValueError(f"output.{key} names {', '.join(twice)} more than once")
+        if self.psd and self.psd_window is None:
+            raise ValueError(
+                "output.psd needs output.psd_window, the Welch segment length (e.g. '4 ms')"
+            )
+        return self
+
+    @property
+    def series_dtype(self) -> str:
+        """dtype of the per-trajectory series written: "float64" unless precision says."""
+        return self.precision or "float64"
+
+    @property
+    def reduces(self) -> bool:
+        """Whether any reduction (statistics, final, psd) is asked for."""
+        return bool(self.statistics or self.final or self.psd)
 
 
 class Config(_Section):
@@ -278,6 +318,27 @@ class Config(_Section):
             raise ValueError(
                 f"run.duration = {T:g} s must be a whole number of output.sample_interval "
                 f"= {dt:g} s (ratio {ratio:.6g})"
+            )
+        w = self.output.psd_window
+        if self.output.psd and w is not None:
+            r = w / dt
+            if round(r) < 2 or abs(r - round(r)) > 1e-6 * r:
+                raise ValueError(
+                    f"output.psd_window = {w:g} s must be a whole number (>= 2) of "
+                    f"output.sample_interval = {dt:g} s (ratio {r:.6g})"
+                )
+            if round(r) > self.n_samples:
+                raise ValueError(
+                    f"output.psd_window = {w:g} s is longer than run.duration = {T:g} s"
+                )
+        out = self.output
+        traces = {"p45", "px"} & {*out.variables, *(out.statistics or ()), *(out.final or ())}
+        traces |= {"p45", "px"} & set(out.psd or ())
+        if traces and self.feedback.detection_noise > 0 and self.trap.ellipticity != 0:
+            raise ValueError(
+                f"output {', '.join(sorted(traces))} with feedback.detection_noise needs linear "
+                "polarisation (trap.ellipticity = 0): the noise is mapped through the "
+                "detector's calibration slope (docs/outputs.md)"
             )
         return self
 

@@ -30,6 +30,7 @@ from .io import (
     write_results,
 )
 from .observables import observables
+from .outputs.wiring import chunk_outputs, size_kwargs
 from .safety import (
     OutputLock,
     SignalGuard,
@@ -111,11 +112,16 @@ def integrate_states(
 
 
 def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
-    """Observables of trajectories ``indices`` (a pure function of config and indices)."""
+    """Observables of trajectories ``indices`` (a pure function of config and indices), with
+    the partials of the ``[output]`` reductions when the config asks for any
+    (:func:`nanorotor.outputs.wiring.chunk_outputs`)."""
     system = config.system()
     times = config.sample_times()
     states = initial_states(config, system, indices)
     n, L = integrate_states(config, system, states, times, workers=workers, indices=indices)
+    out = config.output
+    if out.reduces or out.precision or {"p45", "px"} & set(out.variables):
+        return chunk_outputs(config, system, n, L, times, np.atleast_1d(indices))
     return observables(n, L, system, times, config.output.variables)
 
 
@@ -197,16 +203,17 @@ def run_ensemble(
         )
         try:
             S, names = config.n_samples, config.output.variables
-            results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S)
+            kw = size_kwargs(config)
+            results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, **kw)
             if not store.chunks:  # by arithmetic, before a list of chunks is even made
-                ensure_space(store, [chunks_bytes(names, N, S, size)], output, results_bytes)
+                ensure_space(store, [chunks_bytes(names, N, S, size, **kw)], output, results_bytes)
             bounds = [(k, np.arange(k * size, min(N, (k + 1) * size))) for k in range(n_chunks)]
             pending = [(k, idx) for k, idx in bounds if not store.done(k)]
             done = N - sum(len(idx) for _, idx in pending)
             if store.chunks:  # resuming: what is left
                 ensure_space(
                     store,
-                    [planned_bytes(names, len(idx), S) for _, idx in pending],
+                    [planned_bytes(names, len(idx), S, **kw) for _, idx in pending],
                     output,
                     results_bytes,
                 )
@@ -236,6 +243,8 @@ def run_ensemble(
                 bounds=[(int(idx[0]), int(idx[-1]) + 1) for _, idx in bounds],
                 attrs=file_attrs(config),
                 check=lambda: guard.check(done, N),
+                reductions=kw["reductions"],
+                series_dtype=config.output.series_dtype,
             )
         except BaseException:
             if not store.chunks:

@@ -35,6 +35,13 @@ from ._version import __version__
 from .safety import RunRefused, WriteFailed, describe_difference, first_difference
 from .variables import SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
 
+#: per-trajectory series a results file may hold: the results contract and the detector traces
+_SERIES = (*SERIES_VARIABLES, "p45", "px")
+#: checkpoint array names of the reductions' partials start with this (outputs.wiring)
+_PARTIAL_PREFIX = "partial__"
+#: HDF5 group of a chunk file that holds the partials
+_PARTIAL_GROUP = "partials"
+
 __all__ = [
     "ChunkStore",
     "Coordinate",
@@ -231,21 +238,39 @@ def chunk_shape(n_traj: int, n_times: int) -> tuple[int, int]:
     return _even(n_traj, 64), _even(n_times, 4096)
 
 
-def results_file_bytes(names, n_traj: int, n_times: int, lead: tuple[int, ...] = ()) -> int:
+def results_file_bytes(
+    names,
+    n_traj: int,
+    n_times: int,
+    lead: tuple[int, ...] = (),
+    *,
+    reductions=None,
+    itemsize: int = 8,
+) -> int:
     """An upper estimate of the size of a results file (bytes).
 
-    ``names``: the variables; ``lead``: the sweep dimensions before (trajectory, time).
+    ``names``: the variables; ``lead``: the sweep dimensions before (trajectory, time);
+    ``reductions``: the run's :class:`~nanorotor.outputs.OutputPlan` (statistics, final, PSD
+    variables, per point); ``itemsize``: bytes per value of the series (``precision``).
     """
     n_lead = math.prod(lead)
     ct, cs = chunk_shape(n_traj, n_times)
     n = _FILE_OVERHEAD + 8 * (n_traj + n_times) + 8 * n_lead * (n_times + 8)
     for name in names:
-        if name in SERIES_VARIABLES:
+        if name in _SERIES:
             chunks = n_lead * math.ceil(n_traj / ct) * math.ceil(n_times / cs)
-            n += 8 * chunks * ct * cs + _CHUNK_OVERHEAD * chunks + _VAR_OVERHEAD
+            n += itemsize * chunks * ct * cs + _CHUNK_OVERHEAD * chunks + _VAR_OVERHEAD
         else:
             n += 8 * n_lead * n_traj + _CHUNK_OVERHEAD * n_lead + _VAR_OVERHEAD
+    if reductions is not None:
+        n += reductions_file_bytes(reductions, lead)
     return n
+
+
+def reductions_file_bytes(plan, lead: tuple[int, ...] = ()) -> int:
+    """Bytes the reductions of ``plan`` add to a results file with sweep dimensions ``lead``."""
+    names = 3 * len(plan.statistics) + len(plan.final) + len(plan.psd)
+    return math.prod(lead) * plan.results_bytes() + (names + 3) * (_VAR_OVERHEAD + _CHUNK_OVERHEAD)
 
 
 def chunk_file_bytes(arrays: dict[str, np.ndarray]) -> int:
@@ -253,19 +278,36 @@ def chunk_file_bytes(arrays: dict[str, np.ndarray]) -> int:
     return _FILE_OVERHEAD + sum(a.nbytes + _VAR_OVERHEAD for a in arrays.values())
 
 
-def planned_bytes(names, n_traj: int, n_times: int) -> int:
-    """An upper estimate of a chunk file of ``n_traj`` trajectories before it is computed."""
-    names = [v for v in SERIES_VARIABLES if v in names] + list(TRAJECTORY_VARIABLES)
-    per = sum(8 * n_times if v in SERIES_VARIABLES else 8 for v in names)
-    return _FILE_OVERHEAD + n_traj * per + _VAR_OVERHEAD * len(names)
+def planned_bytes(names, n_traj: int, n_times: int, *, reductions=None, itemsize: int = 8) -> int:
+    """An upper estimate of a chunk file of ``n_traj`` trajectories before it is computed
+    (with ``reductions``, an OutputPlan: its partials too; ``itemsize`` of the series)."""
+    names = [v for v in _SERIES if v in names] + list(TRAJECTORY_VARIABLES)
+    per = sum(itemsize * n_times if v in _SERIES else 8 for v in names)
+    n = _FILE_OVERHEAD + n_traj * per + _VAR_OVERHEAD * len(names)
+    if reductions is not None:
+        # each partial: about 10 arrays (kind, meta, params, acc/summary fields, pending)
+        arrays = 10 * (2 * len(reductions.statistics) + len(reductions.final))
+        arrays += 10 * len(reductions.psd)
+        n += reductions.checkpoint_bytes(n_traj) + arrays * _VAR_OVERHEAD
+    return n
 
 
-def chunks_bytes(names, n_traj: int, n_times: int, chunk_size: int, copies: int = 1) -> int:
+def chunks_bytes(
+    names,
+    n_traj: int,
+    n_times: int,
+    chunk_size: int,
+    copies: int = 1,
+    *,
+    reductions=None,
+    itemsize: int = 8,
+) -> int:
     """Estimated bytes of all the chunk files of ``copies`` ensembles of ``n_traj``
     trajectories cut into chunks of ``chunk_size``, by arithmetic (no list of chunks)."""
     full, last = divmod(n_traj, chunk_size)
-    one = full * planned_bytes(names, chunk_size, n_times)
-    return copies * (one + (planned_bytes(names, last, n_times) if last else 0))
+    kw = {"reductions": reductions, "itemsize": itemsize}
+    one = full * planned_bytes(names, chunk_size, n_times, **kw)
+    return copies * (one + (planned_bytes(names, last, n_times, **kw) if last else 0))
 
 
 def ensure_space(store: ChunkStore, chunks: list[int], output: Path, results: int) -> None:
@@ -465,18 +507,26 @@ class ChunkStore:
         """Write chunk k (trajectories start .. start+len) atomically and record it."""
         final = self.path(k)
         tmp = final.with_suffix(".tmp")
-        n_traj = next(iter(arrays.values())).shape[0]
+        plain = {k: v for k, v in arrays.items() if not k.startswith(_PARTIAL_PREFIX)}
+        parts = {k: v for k, v in arrays.items() if k.startswith(_PARTIAL_PREFIX)}
+        n_traj = next(iter(plain.values())).shape[0]
 
         def failure(path: Path, needed: int, cause: BaseException) -> WriteFailed:
             return self.failure(final, needed, cause)
 
         with netcdf_writer(tmp, chunk_file_bytes(arrays), failure) as f:
-            n_times = next((a.shape[1] for a in arrays.values() if a.ndim == 2), 1)
+            n_times = next((a.shape[1] for a in plain.values() if a.ndim == 2), 1)
             f.dimensions = {"trajectory": n_traj, "time": n_times}
             f.attrs["start"] = start
-            for name, arr in arrays.items():
+            for name, arr in plain.items():
                 dims = ("trajectory", "time") if arr.ndim == 2 else ("trajectory",)
                 f.create_variable(name, dims, data=arr)
+            if parts:  # the reductions' partials: arrays of any shape, dims of their own
+                g = f.create_group(_PARTIAL_GROUP)
+                for i, (name, arr) in enumerate(parts.items()):
+                    dims = tuple(f"d{i}_{j}" for j in range(arr.ndim))
+                    g.dimensions.update(zip(dims, arr.shape, strict=True))
+                    g.create_variable(name[len(_PARTIAL_PREFIX) :], dims, data=arr)
         try:
             entry = {
                 "start": int(start),
@@ -508,7 +558,11 @@ class ChunkStore:
                 "run the same command with --resume to recompute it"
             )
         with h5netcdf.File(path, "r") as f:
-            return int(f.attrs["start"]), {name: v[...] for name, v in f.variables.items()}
+            arrays = {name: v[...] for name, v in f.variables.items()}
+            if _PARTIAL_GROUP in f.groups:
+                g = f.groups[_PARTIAL_GROUP]
+                arrays |= {_PARTIAL_PREFIX + name: v[...] for name, v in g.variables.items()}
+            return int(f.attrs["start"]), arrays
 
     def remove(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)
@@ -591,6 +645,8 @@ def write_results(
     check: Callable[[], None] | None = None,
     on_chunk: ChunkHook | None = None,
     finish: Callable[[h5netcdf.File], None] | None = None,
+    reductions=None,
+    series_dtype: str = "float64",
 ) -> None:
     """The results writer of runs and sweeps: stream every chunk file into ``output``
     atomically (via ``output.partial``), in the fixed order of points and trajectory bounds.
@@ -600,13 +656,19 @@ def write_results(
     per-point summaries); ``finish(f)`` writes further variables before the file is closed.
     ``check()`` is called before each chunk (it raises to stop: an interrupt); the partial file
     is then removed. A full disk raises :class:`~nanorotor.safety.WriteFailed`.
+
+    ``reductions`` (an :class:`~nanorotor.outputs.OutputPlan`): the chunks' partials are
+    merged point by point and the statistics, final values and PSDs written per point
+    (``<var>_mean`` ... with the grid's leading dimensions); ``series_dtype``: dtype of the
+    per-trajectory series ("float64" or "float32").
     """
     output = Path(output)
     tmp = output.with_name(output.name + ".partial")
-    names = [v for v in SERIES_VARIABLES if v in variables] + list(TRAJECTORY_VARIABLES)
+    names = [v for v in _SERIES if v in variables] + list(TRAJECTORY_VARIABLES)
     S = len(times)
     dims, shape = grid.dims, grid.shape
-    needed = results_file_bytes(names, n_traj, S, shape)
+    itemsize = np.dtype(series_dtype).itemsize
+    needed = results_file_bytes(names, n_traj, S, shape, reductions=reductions, itemsize=itemsize)
 
     def failure(path: Path, n: int, cause: BaseException) -> WriteFailed:
         return store.failure(output, n, cause)
@@ -629,19 +691,22 @@ def write_results(
         lead = (1,) * len(dims)
         out = {}
         for name in names:
-            series = name in SERIES_VARIABLES
+            series = name in _SERIES
             tdims = ("trajectory", "time") if series else ("trajectory",)
             dtype = np.int64 if name == "clip_count" else np.float64
             if series:
                 chunks = lead + chunk_shape(n_traj, S)
+                dtype = np.dtype(series_dtype)
             else:
                 chunks = lead + (n_traj,) if dims else None
             v = f.create_variable(name, dims + tdims, dtype=dtype, chunks=chunks)
-            for key, val in VARIABLE_ATTRS[name].items():
+            for key, val in _attrs(name).items():
                 v.attrs[key] = val
             out[name] = v
+        reduced: dict = {}  # reduction variables, created with the first point's results
         for i in range(max(grid.points, 1)):
             idx = grid.index(i)
+            total = reductions.empty() if reductions is not None else None
             for c, (lo, hi) in enumerate(bounds):
                 if check is not None:
                     check()
@@ -655,8 +720,19 @@ def write_results(
                     )
                 for name in names:
                     out[name][(*idx, slice(start, stop))] = arrays[name]
+                if total is not None:
+                    parts = {
+                        key[len(_PARTIAL_PREFIX) :]: a
+                        for key, a in arrays.items()
+                        if key.startswith(_PARTIAL_PREFIX)
+                    }
+                    total.merge(reductions.from_arrays(parts))
                 if on_chunk is not None:
                     on_chunk(i, idx, start, arrays)
+                del arrays
+            if total is not None:
+                _write_reduced(f, reduced, reductions.dataset(total, times), dims, idx)
+                del total
         if finish is not None:
             finish(f)
     try:
@@ -664,6 +740,33 @@ def write_results(
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise store.failure(output, 0, exc) from None
+
+
+def _attrs(name: str) -> dict:
+    if name in VARIABLE_ATTRS:
+        return VARIABLE_ATTRS[name]
+    from .outputs.detector import DETECTOR_ATTRS
+
+    return DETECTOR_ATTRS[name]
+
+
+def _write_reduced(f, made: dict, ds, lead: tuple[str, ...], idx: tuple[int, ...]) -> None:
+    """Write one point's reductions ``ds`` (OutputPlan.dataset) at grid index ``idx``; the
+    variables (and their ``quantile``/``frequency`` coordinates) are created on first use."""
+    if not made:
+        for c in ("quantile", "frequency"):
+            if c in ds.coords:
+                f.dimensions[c] = ds.sizes[c]
+                v = f.create_variable(c, (c,), data=ds[c].values)
+                for key, val in ds[c].attrs.items():
+                    v.attrs[key] = val
+        for name, da in ds.data_vars.items():
+            v = f.create_variable(name, lead + da.dims, dtype=np.float64)
+            for key, val in da.attrs.items():
+                v.attrs[key] = val
+            made[name] = v
+    for name, da in ds.data_vars.items():
+        made[name][(*idx, Ellipsis)] = da.values
 
 
 def write_dataset_file(ds, output: str | Path) -> None:
