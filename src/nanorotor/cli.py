@@ -127,7 +127,8 @@ def run(
             f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)",
             highlight=False,
         )
-    if figures and "energy" in cfg.output.variables:
+    energy_stats = "energy" in (cfg.output.statistics or ())
+    if figures and ("energy" in cfg.output.variables or energy_stats):
         import xarray as xr
 
         from .plots import plot_run_summary, plot_single_trajectory
@@ -149,11 +150,13 @@ def _notify(message: str) -> None:
 def _file_sizes(cfg: Config, chunk_size: int | None = None) -> tuple[int, int]:
     """(results file, all checkpoints) estimated bytes of a run of ``cfg``."""
     from .io import chunks_bytes, results_file_bytes
+    from .outputs.wiring import size_kwargs
     from .variables import TRAJECTORY_VARIABLES
 
     names, N, S = cfg.output.variables, cfg.run.trajectories, cfg.n_samples
-    results = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S)
-    return results, chunks_bytes(names, N, S, chunk_size or cfg.run.chunk_size)
+    kw = size_kwargs(cfg)  # the reductions ([output] statistics/final/psd) and precision
+    results = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, **kw)
+    return results, chunks_bytes(names, N, S, chunk_size or cfg.run.chunk_size, **kw)
 
 
 def derived_quantities(cfg: Config) -> dict[str, tuple[float, str]]:

@@ -15,29 +15,47 @@ __all__ = ["plot_run_summary", "plot_single_trajectory", "plot_detector_signals"
 
 
 def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.0) -> Path:
-    """Mean energy vs time and initial/final energy histograms of an ensemble."""
+    """Mean energy vs time and initial/final energy histograms of an ensemble.
+
+    From the ``[output]`` reductions when the file has them (``energy_mean``/``energy_std``,
+    ``energy_final``): then no per-trajectory series is read, only a column of it for the
+    t = 0 histogram when ``energy`` is also written; else from the ``energy`` series."""
     path = Path(path)
     t_ms = ds["time"].values * 1e3
-    e = ds["energy"]
+    N = ds.sizes["trajectory"]
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
-    mean = e.mean("trajectory").values
-    sem = e.std("trajectory").values / np.sqrt(e.sizes["trajectory"])
+    if "energy_mean" in ds and "energy_std" in ds:
+        mean = ds["energy_mean"].values
+        sem = ds["energy_std"].values / np.sqrt(N)
+    else:
+        e = ds["energy"]
+        mean = e.mean("trajectory").values
+        sem = e.std("trajectory").values / np.sqrt(N)
     ax0.plot(t_ms, mean, color="C0")
     ax0.fill_between(t_ms, mean - sem, mean + sem, color="C0", alpha=0.3, lw=0)
     ax0.set_xlabel("time (ms)")
     ax0.set_ylabel(r"$\langle\varepsilon\rangle$ (K)")
-    ax0.set_title(f"ensemble mean of {e.sizes['trajectory']} trajectories")
-    e0, e1 = e.isel(time=0).values, e.isel(time=-1).values
-    hi = np.percentile(np.concatenate([e0, e1]), 99.5)
+    ax0.set_title(f"ensemble mean of {N} trajectories")
+    e0 = ds["energy"].isel(time=0).values if "energy" in ds else None
+    if "energy_final" in ds:
+        e1 = ds["energy_final"].values
+    elif "energy" in ds:
+        e1 = ds["energy"].isel(time=-1).values
+    else:
+        e1 = None
+    shown = [e for e in (e0, e1) if e is not None]
+    hi = np.percentile(np.concatenate(shown), 99.5) if shown else 5 * temperature
     bins = np.linspace(0, hi, 40)
-    ax1.hist(e0, bins=bins, density=True, alpha=0.5, label=f"t = 0 (mean {e0.mean():.0f} K)")
-    ax1.hist(
-        e1,
-        bins=bins,
-        density=True,
-        alpha=0.5,
-        label=f"t = {t_ms[-1]:g} ms (mean {e1.mean():.3g} K)",
-    )
+    if e0 is not None:
+        ax1.hist(e0, bins=bins, density=True, alpha=0.5, label=f"t = 0 (mean {e0.mean():.0f} K)")
+    if e1 is not None:
+        ax1.hist(
+            e1,
+            bins=bins,
+            density=True,
+            alpha=0.5,
+            label=f"t = {t_ms[-1]:g} ms (mean {e1.mean():.3g} K)",
+        )
     x = np.linspace(0, hi, 200)
     ax1.plot(
         x,

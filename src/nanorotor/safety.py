@@ -167,14 +167,27 @@ def write_failure(
 
 def shrink_hint(config) -> str:
     """How the ``[output]`` keys of ``config`` (a :class:`~nanorotor.config.Config`) shrink the
-    files: the size is trajectories x samples x variables x 8 bytes."""
-    dt = config.output.sample_interval
-    variables = config.output.variables
-    return (
-        "To make the files smaller, raise [output] sample_interval (now "
-        f"{dt:g} s; doubling it halves them) or record fewer [output] variables (now "
-        f"{len(variables)}: {', '.join(variables)})."
-    )
+    files: the series take trajectories x samples x variables x 8 bytes (4 with
+    ``precision = "float32"``); the exact quantiles of each ``statistics`` variable keep the
+    same per variable in the checkpoints; final values and PSDs are small."""
+    out = config.output
+    dt, variables = out.sample_interval, out.variables
+    parts = [
+        f"To make the files smaller, raise [output] sample_interval (now {dt:g} s; doubling it "
+        "halves them)",
+        f"record fewer [output] variables (now {len(variables)}: "
+        f"{', '.join(variables) or 'none'}; [] writes none and keeps the reductions)",
+    ]
+    if variables and out.series_dtype == "float64":
+        parts.append('set [output] precision = "float32" (halves the series)')
+    if out.statistics:
+        parts.append(
+            f"or name fewer [output] statistics (now {', '.join(out.statistics)}: their "
+            "exact quantiles keep every trajectory's series in the checkpoints)"
+        )
+    else:
+        parts[-1] = "or " + parts[-1]
+    return ", ".join(parts) + "."
 
 
 # ---------------------------------------------------------------------------------------------

@@ -50,6 +50,7 @@ from .io import (
     results_file_bytes,
     write_results,
 )
+from .outputs.wiring import output_plan, size_kwargs
 from .safety import OutputLock, SignalGuard, finished_results, shrink_hint, write_failure
 from .variables import TRAJECTORY_VARIABLES
 
@@ -577,7 +578,8 @@ class _PointSummaries:
             v = f.create_variable(name, dims, data=data)
             for key, val in SUMMARY_ATTRS[name].items():
                 v.attrs[key] = val
-        if self.has_energy:
+        # with [output] statistics = ["energy"] the file has energy_mean of the reductions
+        if self.has_energy and "energy_mean" not in f.variables:
             v = f.create_variable("energy_mean", dims + ("time",), data=self.energy_mean)
             for key, val in SUMMARY_ATTRS["energy_mean"].items():
                 v.attrs[key] = val
@@ -596,8 +598,8 @@ def _assemble(
     attrs: dict,
     check: Callable[[], None] | None = None,
 ) -> None:
-    """The sweep's results file: the per-trajectory series of every point (io.write_results)
-    and the per-point summaries."""
+    """The sweep's results file: the per-trajectory series of every point (io.write_results),
+    the per-point summaries and, with ``[output]`` reductions, their statistics per point."""
     grid, zipped = _grid(plan)
     summaries = _PointSummaries(plan)
     write_results(
@@ -612,6 +614,8 @@ def _assemble(
         check=check,
         on_chunk=summaries.add,
         finish=lambda f: summaries.write(f, plan.dims, zipped),
+        reductions=output_plan(plan.base),
+        series_dtype=plan.base.output.series_dtype,
     )
 
 
@@ -727,12 +731,13 @@ def run_sweep(
             notify=notify,
         )
         S, names = plan.base.n_samples, plan.base.output.variables
-        results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, plan.shape)
+        kw = size_kwargs(plan.base)
+        results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, plan.shape, **kw)
         if not store.chunks:  # by arithmetic, before any list of chunks is made
             try:
                 ensure_space(
                     store,
-                    [chunks_bytes(names, N, S, size, copies=len(plan.points))],
+                    [chunks_bytes(names, N, S, size, copies=len(plan.points), **kw)],
                     output,
                     results_bytes,
                 )
@@ -751,7 +756,7 @@ def run_sweep(
             if store.chunks:  # resuming: what is left
                 ensure_space(
                     store,
-                    [planned_bytes(names, b[1] - b[0], S) for _, _, b in pending],
+                    [planned_bytes(names, b[1] - b[0], S, **kw) for _, _, b in pending],
                     output,
                     results_bytes,
                 )
