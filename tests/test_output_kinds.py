@@ -1,0 +1,272 @@
+"""Issue 15: the ``[output]`` reductions (statistics, final, psd, detector traces, precision)
+wired into the run: equal to numpy/scipy on the per-trajectory series of the same run, bitwise
+independent of workers, chunk size and --resume, counted in the sizes before work, refused
+before work when they do not fit, and bad keys refused with exit 2."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy.signal import welch
+from typer.testing import CliRunner
+
+from nanorotor import parse_config, run_ensemble, safety
+from nanorotor.cli import _file_sizes, app
+from nanorotor.config import DEFAULT_CONFIG_TOML, ConfigError
+
+N, DT, S, NPERSEG = 70, 2e-6, 101, 20  # 70 trajectories: one full canonical block + 6
+
+
+def _data(**output) -> dict:
+    d = tomllib.loads(DEFAULT_CONFIG_TOML)
+    d["run"].update(trajectories=N, duration="0.2 ms", seed=3)
+    d["output"].update(sample_interval="2 us", **output)
+    return d
+
+
+REDUCE = {
+    "statistics": ["energy", "p45"],
+    "final": ["energy"],
+    "psd": ["p_y", "px"],
+    "psd_window": "40 us",
+}
+FULL = _data(variables=["energy", "p_y", "p45", "px"], **REDUCE)
+REDUCED_ONLY = _data(variables=[], **REDUCE)
+REDUCED_NAMES = [
+    "energy_mean",
+    "energy_std",
+    "energy_quantile",
+    "p45_mean",
+    "p45_std",
+    "p45_quantile",
+    "energy_final",
+    "p_y_psd",
+    "px_psd",
+]
+
+
+def _open(path: Path) -> xr.Dataset:
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()
+
+
+@pytest.fixture(scope="module")
+def full(tmp_path_factory) -> xr.Dataset:
+    out = tmp_path_factory.mktemp("full") / "full.nc"
+    return _open(run_ensemble(parse_config(FULL), out, workers=1, chunk_size=N))
+
+
+@pytest.fixture(scope="module")
+def reduced(tmp_path_factory) -> xr.Dataset:
+    out = tmp_path_factory.mktemp("red") / "red.nc"
+    return _open(run_ensemble(parse_config(REDUCED_ONLY), out, workers=1, chunk_size=N))
+
+
+def test_statistics_and_psd_equal_numpy_and_scipy_of_the_series(full):
+    ds = full
+    assert ds.sizes == {"trajectory": N, "time": S, "quantile": 3, "frequency": NPERSEG // 2 + 1}
+    for v in ("energy", "p45"):
+        x = ds[v].values
+        assert x.shape == (N, S) and float(x.std()) > 0
+        scale = np.abs(x).max()
+        np.testing.assert_allclose(
+            ds[f"{v}_mean"].values, np.mean(x, axis=0), rtol=0, atol=1e-12 * scale
+        )
+        np.testing.assert_allclose(ds[f"{v}_std"].values, np.std(x, axis=0, ddof=1), rtol=1e-12)
+        q = np.quantile(x, [0.05, 0.5, 0.95], axis=0)
+        assert np.array_equal(ds[f"{v}_quantile"].values, q)  # exact
+        assert ds[f"{v}_mean"].attrs["units"] == ds[v].attrs["units"]
+    assert np.array_equal(ds["energy_final"].values, ds["energy"].values[:, -1])
+    for v in ("p_y", "px"):
+        f, p = welch(
+            ds[v].values,
+            fs=1 / DT,
+            window="hann",
+            nperseg=NPERSEG,
+            noverlap=NPERSEG // 2,
+            detrend="constant",
+            scaling="density",
+            axis=-1,
+        )
+        np.testing.assert_allclose(ds["frequency"].values, f, rtol=1e-15)
+        np.testing.assert_allclose(ds[f"{v}_psd"].values, p.mean(axis=0), rtol=1e-12)
+        assert float(ds[f"{v}_psd"].values[1:].max()) > 0
+    assert ds["p_y_psd"].attrs["units"] == "1/Hz" and ds["px_psd"].attrs["units"] == "W^2/Hz"
+    assert ds["frequency"].attrs["units"] == "Hz"
+    assert ds["p45"].attrs["units"] == "W"  # detector traces as series
+
+
+def test_reductions_without_series_are_those_with_them(full, reduced):
+    """variables = [] writes no series; the reductions are bitwise those of the run that also
+    writes them (the series are computed for the reductions either way)."""
+    assert not {"energy", "p_y", "p45", "px"} & set(reduced.data_vars)
+    for name in REDUCED_NAMES + ["omega3", "clip_count"]:
+        assert np.array_equal(reduced[name].values, full[name].values, equal_nan=True), name
+
+
+def _interrupt_after(n_done: int):
+    class Stop(Exception):
+        pass
+
+    def progress(done, total):
+        if done >= n_done:
+            raise Stop
+
+    return Stop, progress
+
+
+def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced):
+    cfg = parse_config(REDUCED_ONLY)
+    for workers, size in ((2, 7), (1, 64), (2, 1 + N // 2)):
+        out = run_ensemble(
+            cfg, tmp_path / f"w{workers}_c{size}.nc", workers=workers, chunk_size=size
+        )
+        ds = _open(out)
+        for name in REDUCED_NAMES:
+            assert np.array_equal(ds[name].values, reduced[name].values), (workers, size, name)
+    out = tmp_path / "resumed.nc"
+    Stop, progress = _interrupt_after(30)
+    with pytest.raises(Stop):
+        run_ensemble(cfg, out, workers=1, chunk_size=9, progress=progress)
+    chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.nc"))
+    assert 0 < len(chunks) < 8 and not out.exists()
+    run_ensemble(cfg, out, workers=2, chunk_size=9, resume=True)
+    ds = _open(out)
+    for name in REDUCED_NAMES:
+        assert np.array_equal(ds[name].values, reduced[name].values), name
+
+
+def test_float32_series_reduced_from_float64(tmp_path, full):
+    cfg = parse_config(_data(variables=["energy"], precision="float32", **REDUCE))
+    ds = _open(run_ensemble(cfg, tmp_path / "f32.nc", workers=1, chunk_size=32))
+    assert ds["energy"].dtype == np.float32 and ds["energy_mean"].dtype == np.float64
+    assert np.array_equal(ds["energy"].values, full["energy"].values.astype(np.float32))
+    for name in REDUCED_NAMES:
+        assert np.array_equal(ds[name].values, full[name].values), name
+
+
+def test_sizes_before_work_bound_the_files(tmp_path, full):
+    """The first line of `run` and `info` count the reductions; the estimate is not below the
+    file (nor far above it), and float32 halves the series' share."""
+    path = tmp_path / "full.nc"
+    cfg = parse_config(FULL)
+    run_ensemble(cfg, path, workers=1, chunk_size=N)
+    est, _ = _file_sizes(cfg)
+    size = path.stat().st_size
+    assert size <= est <= 1.2 * size + 60_000, (size, est)
+    series = _file_sizes(parse_config(_data(variables=["energy", "p_y", "p45", "px"])))[0]
+    reduced = _file_sizes(parse_config(REDUCED_ONLY))[0]
+    assert reduced < est and est - reduced >= 4 * N * S * 8  # the four series
+    assert est > series  # the reductions add their share
+    half = _file_sizes(parse_config(_data(variables=["energy"] * 1, precision="float32")))[0]
+    dbl = _file_sizes(parse_config(_data(variables=["energy"])))[0]
+    assert dbl - half >= N * S * 4 - 1000
+
+
+def _cli(*args: str):
+    res = CliRunner().invoke(app, [str(a) for a in args])
+    return res, " ".join(res.output.split())
+
+
+def test_a_run_that_cannot_fit_is_refused_naming_size_free_space_and_keys(tmp_path, monkeypatch):
+    cfg = tmp_path / "r.toml"
+    cfg.write_text(DEFAULT_CONFIG_TOML + 'variables = ["energy"]\nstatistics = ["energy"]\n')
+    out = tmp_path / "r.nc"
+    monkeypatch.setattr(safety, "free_bytes", lambda path: 100_000)
+    res, text = _cli("run", cfg, "-o", out, "--no-figures")
+    assert res.exit_code == 2, text
+    config = parse_config(tomllib.loads(cfg.read_text()))
+    results, checkpoints = _file_sizes(config)
+    first = text.split("error:")[0]  # the run's first line gives the size before work
+    assert f"about {safety.format_bytes(results)}" in first
+    assert f"checkpoints {safety.format_bytes(checkpoints)}" in first
+    assert "100 kB free" in text and "results file" in text
+    assert f"needs about {safety.format_bytes(results + checkpoints)}" in text
+    for key in ("sample_interval", "variables", "precision", "statistics"):
+        assert f"[output] {key}" in text, key
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.toml"]
+
+
+@pytest.mark.parametrize(
+    ("output", "says"),
+    [
+        ('statistics = ["enrgy"]', ["output.statistics.0", "'enrgy'", "'energy'", "'p45'"]),
+        ('final = ["p_x"]', ["output.final.0", "'p_x'", "'px'"]),
+        ('psd = ["p_y"]', ["output.psd_window", "output.psd needs"]),
+        ('psd = ["p_y"]\npsd_window = "3.5 us"', ["output.psd_window", "whole number"]),
+        ('psd = ["p_y"]\npsd_window = "2 ms"', ["output.psd_window", "longer than"]),
+        ('precision = "float16"', ["output.precision", "'float16'", "'float32'"]),
+        ('statistics = ["energy", "energy"]', ["output.statistics", "more than once"]),
+    ],
+)
+def test_bad_output_keys_exit_2_naming_key_value_and_allowed(tmp_path, output, says):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(DEFAULT_CONFIG_TOML + output + "\n")
+    res, text = _cli("run", cfg, "-o", tmp_path / "x.nc", "-q", "--no-figures")
+    assert res.exit_code == 2, text
+    for s in says:
+        assert s in text, (s, text)
+    with pytest.raises(ConfigError):
+        parse_config(tomllib.loads(cfg.read_text()))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
+
+
+def test_config_without_the_new_keys_resolves_as_before():
+    d = tomllib.loads(DEFAULT_CONFIG_TOML)
+    assert set(parse_config(d).to_toml_dict()["output"]) == {"sample_interval", "variables"}
+
+
+def test_detection_noise_of_the_config_reaches_the_traces():
+    """feedback.detection_noise S (s^-2/Hz, on the measured q q') -> white noise
+    S k^2 / omega^2 (W^2/Hz) on each trace, k = dP/dq its calibration slope (docs/outputs.md);
+    chunk_outputs adds exactly that noise, from the trajectories' own detector streams."""
+    from nanorotor.outputs.detector import detector_model, detector_traces
+    from nanorotor.outputs.wiring import chunk_outputs, trace_noise_psd
+
+    data = _data(variables=["p45", "px"])
+    data["feedback"]["detection_noise"] = "1e2 1/s^2/Hz"
+    cfg = parse_config(data)
+    system = cfg.system()
+    model = detector_model(system)
+    level = trace_noise_psd(system, model)
+    for name, (form, _) in model.forms.items():
+        assert level[name] == pytest.approx(1e2 / system.omega**2 / form[-1] ** 2, rel=1e-15)
+        assert level[name] > 0
+    quiet = trace_noise_psd(parse_config(_data()).system(), model)
+    assert quiet == {"p45": 0.0, "px": 0.0}
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=(5, S, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    L = rng.normal(size=(5, S, 3)) * 1e-30
+    idx = np.arange(40, 45)
+    got = chunk_outputs(cfg, system, n, L, cfg.sample_times(), idx)
+    want = detector_traces(
+        n, model, noise_psd=level, sample_interval=DT, seed=cfg.run.seed, indices=idx
+    )
+    clean = detector_traces(n, model)
+    for name in ("p45", "px"):
+        assert np.array_equal(got[name], want[name])
+        assert not np.array_equal(got[name], clean[name])
+
+
+def test_a_sweep_stores_the_statistics_per_point(tmp_path):
+    """Each point's reductions are those of the run of that point's config, bitwise."""
+    from nanorotor.sweep import plan_sweep, run_sweep
+
+    base = _data(variables=["energy"], statistics=["energy"], final=["energy"])
+    base["run"]["trajectories"] = 20
+    spec = {"feedback.strength": ["1e6 s/m^2", "1e7 s/m^2"]}
+    out = run_sweep(base, spec, tmp_path / "s.nc", workers=1, chunk_size=8)
+    ds = _open(out)
+    assert ds["energy_mean"].dims == ("feedback.strength", "time")
+    assert ds["energy_quantile"].dims == ("feedback.strength", "quantile", "time")
+    assert ds["energy_final"].dims == ("feedback.strength", "trajectory")
+    for i, point in enumerate(plan_sweep(base, spec).points):
+        one = _open(run_ensemble(point, tmp_path / f"p{i}.nc", workers=1, chunk_size=20))
+        for name in ("energy_mean", "energy_std", "energy_quantile", "energy_final"):
+            assert np.array_equal(ds[name].values[i], one[name].values), (i, name)
+        assert np.array_equal(ds["energy"].values[i], one["energy"].values)
