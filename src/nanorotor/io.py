@@ -39,8 +39,11 @@ from .variables import SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
 _SERIES = (*SERIES_VARIABLES, "p45", "px")
 #: checkpoint array names of the reductions' partials start with this (outputs.wiring)
 _PARTIAL_PREFIX = "partial__"
-#: HDF5 group of a chunk file that holds the partials
-_PARTIAL_GROUP = "partials"
+#: variable of a chunk file that holds the partials' arrays, as bytes one after the other
+#: (one HDF5 dataset however many arrays: h5netcdf's cost grows with the variables), and
+#: its attribute that lists them: [[name, dtype, shape, offset], ...] (JSON)
+_PARTIAL_VAR = "partials"
+_PARTIAL_INDEX = "partials_index"
 
 __all__ = [
     "ChunkStore",
@@ -521,12 +524,16 @@ class ChunkStore:
             for name, arr in plain.items():
                 dims = ("trajectory", "time") if arr.ndim == 2 else ("trajectory",)
                 f.create_variable(name, dims, data=arr)
-            if parts:  # the reductions' partials: arrays of any shape, dims of their own
-                g = f.create_group(_PARTIAL_GROUP)
-                for i, (name, arr) in enumerate(parts.items()):
-                    dims = tuple(f"d{i}_{j}" for j in range(arr.ndim))
-                    g.dimensions.update(zip(dims, arr.shape, strict=True))
-                    g.create_variable(name[len(_PARTIAL_PREFIX) :], dims, data=arr)
+            if parts:  # the reductions' partials: arrays of any shape and dtype, packed
+                index, blobs, offset = [], [], 0
+                for name, arr in parts.items():
+                    arr = np.ascontiguousarray(arr)
+                    index.append([name, arr.dtype.str, list(arr.shape), offset])
+                    blobs.append(arr.view(np.uint8).reshape(-1))
+                    offset += arr.nbytes
+                f.dimensions["partial_bytes"] = offset
+                v = f.create_variable(_PARTIAL_VAR, ("partial_bytes",), data=np.concatenate(blobs))
+                v.attrs[_PARTIAL_INDEX] = json.dumps(index)
         try:
             entry = {
                 "start": int(start),
@@ -558,10 +565,15 @@ class ChunkStore:
                 "run the same command with --resume to recompute it"
             )
         with h5netcdf.File(path, "r") as f:
-            arrays = {name: v[...] for name, v in f.variables.items()}
-            if _PARTIAL_GROUP in f.groups:
-                g = f.groups[_PARTIAL_GROUP]
-                arrays |= {_PARTIAL_PREFIX + name: v[...] for name, v in g.variables.items()}
+            arrays = {name: v[...] for name, v in f.variables.items() if name != _PARTIAL_VAR}
+            if _PARTIAL_VAR in f.variables:
+                v = f.variables[_PARTIAL_VAR]
+                blob = v[...]
+                for name, dtype, shape, offset in json.loads(v.attrs[_PARTIAL_INDEX]):
+                    dt = np.dtype(dtype)
+                    count = int(np.prod(shape, dtype=np.int64))
+                    a = np.frombuffer(blob, dtype=dt, count=count, offset=offset)
+                    arrays[name] = a.reshape(shape)
             return int(f.attrs["start"]), arrays
 
     def remove(self) -> None:
