@@ -26,24 +26,38 @@ def _hist(ax, e, T, dof, label):
     ax.legend(fontsize=8)
 
 
+#: the ensembles write their final energies only ([output] final, issue 15): no series
+FINAL_ONLY = {"variables": [], "final": ["energy"]}
+
+
 def run(out: Path, trajectories: int = 12000, seed: int = 1, workers=None, progress=None):
+    """The ensembles keep only what the figure shows: final energies (``[output] final``),
+    the initial energies (a run of one sample interval: trajectory k starts from the state
+    of (seed, k) whatever the duration) and the series of trajectory 0 (a run of that one
+    trajectory). The numbers are those of the runs that wrote every series."""
     out.mkdir(parents=True, exist_ok=True)
     T = 300.0
-    lin = paper_config(run={"trajectories": trajectories, "seed": seed})
+    run_keys = {"trajectories": trajectories, "seed": seed}
+    lin = paper_config(run=run_keys, output=FINAL_ONLY)
     ell = paper_config(
-        run={"trajectories": trajectories, "seed": seed},
+        run=run_keys,
         trap={"ellipticity": THETA_ELLIPTICAL},
         feedback={"signal": "xi+eta"},
+        output=FINAL_ONLY,
     )
+    start = paper_config(run={**run_keys, "duration": "100 us"})
+    one = paper_config(run={"trajectories": 1, "seed": seed})
     ds_l = run_to_file(lin, out / "fig3_linear.nc", workers=workers, progress=progress)
     ds_e = run_to_file(ell, out / "fig3_elliptical.nc", workers=workers, progress=progress)
-    e0 = ds_l["energy"].isel(time=0).values
-    e_lin = ds_l["energy"].isel(time=-1).values
-    e_ell = ds_e["energy"].isel(time=-1).values
+    ds_0 = run_to_file(start, out / "fig3_initial.nc", workers=workers)
+    ds_1 = run_to_file(one, out / "fig3_trajectory0.nc", workers=workers)
+    e0 = ds_0["energy"].isel(time=0).values
+    e_lin = ds_l["energy_final"].values
+    e_ell = ds_e["energy_final"].values
 
     fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
-    t_ms = ds_l["time"].values * 1e3
-    axes[0].plot(t_ms, ds_l["energy"].isel(trajectory=0).values)
+    t_ms = ds_1["time"].values * 1e3
+    axes[0].plot(t_ms, ds_1["energy"].isel(trajectory=0).values)
     axes[0].set_xlabel("time (ms)")
     axes[0].set_ylabel(r"$\varepsilon$ (K)")
     axes[0].set_title("(a) one trajectory, linear, $p_y\\dot p_y$")
