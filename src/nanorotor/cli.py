@@ -135,11 +135,11 @@ def run(
 
         with xr.open_dataset(output, engine="h5netcdf") as ds:
             stem = output.with_suffix("")
-            plot_run_summary(ds, f"{stem}_energy.png", cfg.environment.temperature)
+            made = [plot_run_summary(ds, f"{stem}_energy.png", cfg.environment.temperature)]
             if {"tip_y", "tip_z"} <= set(cfg.output.variables):
-                plot_single_trajectory(ds, f"{stem}_trajectory0.png")
+                made.append(plot_single_trajectory(ds, f"{stem}_trajectory0.png"))
         if not quiet:
-            err.print(f"figures: {stem}_energy.png, {stem}_trajectory0.png")
+            err.print(f"figures: {', '.join(str(p) for p in made)}")
 
 
 def _notify(message: str) -> None:
