@@ -134,6 +134,12 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
         run_ensemble(cfg, out, workers=1, chunk_size=9, progress=progress)
     chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.nc"))
     assert 0 < len(chunks) < 8 and not out.exists()
+    from nanorotor.io import planned_bytes
+    from nanorotor.outputs.wiring import size_kwargs
+
+    planned = planned_bytes([], 9, S, **size_kwargs(cfg))  # the space check's estimate
+    for c in chunks:
+        assert c.stat().st_size <= planned <= 3 * c.stat().st_size, (c.name, planned)
     run_ensemble(cfg, out, workers=2, chunk_size=9, resume=True)
     ds = _open(out)
     for name in REDUCED_NAMES:
@@ -270,3 +276,13 @@ def test_a_sweep_stores_the_statistics_per_point(tmp_path):
         for name in ("energy_mean", "energy_std", "energy_quantile", "energy_final"):
             assert np.array_equal(ds[name].values[i], one[name].values), (i, name)
         assert np.array_equal(ds["energy"].values[i], one["energy"].values)
+
+
+@pytest.mark.parametrize("key", ["statistics", "final", "psd", "psd_window", "precision"])
+def test_a_sweep_may_not_vary_the_output_kinds(key):
+    from nanorotor.sweep import SweepError, plan_sweep
+
+    values = {"psd_window": ["40 us", "20 us"], "precision": ["float32", "float64"]}
+    spec = {f"output.{key}": values.get(key, [["energy"], ["p_y"]])}
+    with pytest.raises(SweepError, match=f"output.{key}.*cannot be swept"):
+        plan_sweep(_data(), spec)

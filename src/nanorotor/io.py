@@ -288,10 +288,10 @@ def planned_bytes(names, n_traj: int, n_times: int, *, reductions=None, itemsize
     per = sum(itemsize * n_times if v in _SERIES else 8 for v in names)
     n = _FILE_OVERHEAD + n_traj * per + _VAR_OVERHEAD * len(names)
     if reductions is not None:
-        # each partial: about 10 arrays (kind, meta, params, acc/summary fields, pending)
-        arrays = 10 * (2 * len(reductions.statistics) + len(reductions.final))
-        arrays += 10 * len(reductions.psd)
-        n += reductions.checkpoint_bytes(n_traj) + arrays * _VAR_OVERHEAD
+        # the partials, packed in one variable; its index attribute lists each partial's
+        # arrays (about 10: kind, meta, params, acc/summary fields, pending), < 100 B each
+        partials = 2 * len(reductions.statistics) + len(reductions.final) + len(reductions.psd)
+        n += reductions.checkpoint_bytes(n_traj) + _VAR_OVERHEAD + 1000 * partials
     return n
 
 

@@ -72,6 +72,11 @@ UNSWEEPABLE = {
     "run.duration": "every point must have the same time dimension",
     "output.sample_interval": "every point must have the same time dimension",
     "output.variables": "every point must record the same variables",
+    **dict.fromkeys(
+        ("output.statistics", "output.final", "output.psd", "output.psd_window"),
+        "every point must reduce the same outputs (they share the file's variables)",
+    ),
+    "output.precision": "every point's series share one variable (one dtype)",
     "run.chunk_size": "the chunking does not change the results",
     "feedback.schedule": "it is a list of entries, not a scalar",
 }
