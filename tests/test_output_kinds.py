@@ -286,3 +286,37 @@ def test_a_sweep_may_not_vary_the_output_kinds(key):
     spec = {f"output.{key}": values.get(key, [["energy"], ["p_y"]])}
     with pytest.raises(SweepError, match=f"output.{key}.*cannot be swept"):
         plan_sweep(_data(), spec)
+
+
+RIGID = {
+    "particle": {
+        "shape": "rigid",
+        "mass": "2.06e-17 kg",
+        "moments_of_inertia": [1.0e-31, 0.8e-31, 0.3e-31],
+        "polarizability": [3.0e-32, 3.3e-32, 4.3e-32],
+        "feedback_length": "85 nm",
+    },
+    "trap": {"field_amplitude": "1.4e7 V/m", "ellipticity": 0.39},
+    "feedback": {"signal": "xi+eta+zeta", "strength": "1e9 s/m^2"},
+    "environment": {"temperature": 30.0},
+    "run": {"trajectories": 5, "duration": "20 us", "method": "reference"},
+    "output": {"sample_interval": "2 us", "variables": ["energy", "quaternion"]},
+}
+
+
+def test_a_general_body_reduces_its_series_too(tmp_path):
+    """The reductions of a general body (shape = "rigid", reference route) come from its own
+    observables: equal to numpy of the written energy; quaternions are written as before."""
+    data = {**RIGID, "output": {**RIGID["output"], "statistics": ["energy"], "final": ["energy"]}}
+    ds = _open(run_ensemble(parse_config(data), tmp_path / "r.nc", workers=1, chunk_size=2))
+    e = ds["energy"].values
+    np.testing.assert_allclose(ds["energy_mean"].values, e.mean(0), rtol=0, atol=1e-12 * e.max())
+    assert np.array_equal(ds["energy_quantile"].values, np.quantile(e, [0.05, 0.5, 0.95], axis=0))
+    assert np.array_equal(ds["energy_final"].values, e[:, -1])
+    assert ds["quaternion"].dims == ("trajectory", "time", "component")
+    for bad, says in (
+        ({"statistics": ["quaternion"]}, "output.statistics.0"),
+        ({"variables": ["p45"]}, "symmetric tops"),
+    ):
+        with pytest.raises(ConfigError, match=says):
+            parse_config({**RIGID, "output": {**RIGID["output"], **bad}})

@@ -33,7 +33,7 @@ import numpy as np
 from . import safety
 from ._version import __version__
 from .safety import RunRefused, WriteFailed, describe_difference, first_difference
-from .variables import SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
+from .variables import COMPONENTS, SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
 
 #: per-trajectory series a results file may hold: the results contract and the detector traces
 _SERIES = (*SERIES_VARIABLES, "p45", "px")
@@ -262,7 +262,11 @@ def results_file_bytes(
     for name in names:
         if name in _SERIES:
             chunks = n_lead * math.ceil(n_traj / ct) * math.ceil(n_times / cs)
-            n += itemsize * chunks * ct * cs + _CHUNK_OVERHEAD * chunks + _VAR_OVERHEAD
+            n += (
+                itemsize * chunks * ct * cs * _width(name)
+                + _CHUNK_OVERHEAD * chunks
+                + _VAR_OVERHEAD
+            )
         else:
             n += 8 * n_lead * n_traj + _CHUNK_OVERHEAD * n_lead + _VAR_OVERHEAD
     if reductions is not None:
@@ -276,6 +280,11 @@ def reductions_file_bytes(plan, lead: tuple[int, ...] = ()) -> int:
     return math.prod(lead) * plan.results_bytes() + (names + 3) * (_VAR_OVERHEAD + _CHUNK_OVERHEAD)
 
 
+def _width(name: str) -> int:
+    """Values per sample of a series variable (its trailing component dimension, or 1)."""
+    return len(COMPONENTS[name][1]) if name in COMPONENTS else 1
+
+
 def chunk_file_bytes(arrays: dict[str, np.ndarray]) -> int:
     """An upper estimate of the size of a chunk file (contiguous variables)."""
     return _FILE_OVERHEAD + sum(a.nbytes + _VAR_OVERHEAD for a in arrays.values())
@@ -285,7 +294,7 @@ def planned_bytes(names, n_traj: int, n_times: int, *, reductions=None, itemsize
     """An upper estimate of a chunk file of ``n_traj`` trajectories before it is computed
     (with ``reductions``, an OutputPlan: its partials too; ``itemsize`` of the series)."""
     names = [v for v in _SERIES if v in names] + list(TRAJECTORY_VARIABLES)
-    per = sum(itemsize * n_times if v in _SERIES else 8 for v in names)
+    per = sum(itemsize * n_times * _width(v) if v in _SERIES else 8 for v in names)
     n = _FILE_OVERHEAD + n_traj * per + _VAR_OVERHEAD * len(names)
     if reductions is not None:
         # the partials, packed in one variable; its index attribute lists each partial's
@@ -522,7 +531,9 @@ class ChunkStore:
             f.dimensions = {"trajectory": n_traj, "time": n_times}
             f.attrs["start"] = start
             for name, arr in plain.items():
-                dims = ("trajectory", "time") if arr.ndim == 2 else ("trajectory",)
+                dims = ("trajectory", "time", f"{name}_component")[: arr.ndim]
+                if arr.ndim == 3:
+                    f.dimensions[dims[2]] = arr.shape[2]
                 f.create_variable(name, dims, data=arr)
             if parts:  # the reductions' partials: arrays of any shape and dtype, packed
                 index, blobs, offset = [], [], 0
@@ -701,6 +712,14 @@ def write_results(
         )
         tr.attrs["long_name"] = "trajectory index k; its initial state depends only on (seed, k)"
         lead = (1,) * len(dims)
+        for name in names:
+            if name in COMPONENTS:
+                dim, labels = COMPONENTS[name]
+                if dim not in f.dimensions:
+                    f.dimensions[dim] = len(labels)
+                    data = np.array(labels, dtype=object)
+                    c = f.create_variable(dim, (dim,), data=data, **_string_kw(data))
+                    c.attrs["long_name"] = f"components of {name}"
         out = {}
         for name in names:
             series = name in _SERIES
@@ -709,6 +728,9 @@ def write_results(
             if series:
                 chunks = lead + chunk_shape(n_traj, S)
                 dtype = np.dtype(series_dtype)
+                if name in COMPONENTS:
+                    tdims += (COMPONENTS[name][0],)
+                    chunks += (_width(name),)
             else:
                 chunks = lead + (n_traj,) if dims else None
             v = f.create_variable(name, dims + tdims, dtype=dtype, chunks=chunks)

@@ -88,18 +88,21 @@ def chunk_outputs(
     times: np.ndarray,
     indices: np.ndarray,
 ) -> dict[str, np.ndarray]:
-    """The checkpoint arrays of trajectories ``indices`` (contiguous) from their samples."""
-    from ..observables import observables
+    """The checkpoint arrays of trajectories ``indices`` (contiguous) from their samples: (n, L)
+    of a symmetric top, (q, pi) of a general body (``nanorotor.rigid_system.RigidSystem``)."""
+    from ..observables import observables, rigid_observables
+    from ..rigid_system import RigidSystem
 
+    observe = rigid_observables if isinstance(system, RigidSystem) else observables
     out_cfg = config.output
     plan = output_plan(config)
     written = written_series(config)
     needed = [v for v in SERIES_VARIABLES if v in written or (plan and v in plan.variables)]
     traces = [v for v in DETECTOR_SIGNALS if v in written or (plan and v in plan.variables)]
-    if plan is None and not traces:  # today's route, unchanged
-        arrays = observables(n, L, system, times, out_cfg.variables)
+    if plan is None and not traces:  # the route without reductions, unchanged
+        arrays = observe(n, L, system, times, out_cfg.variables)
     else:
-        arrays = observables(n, L, system, times, needed)
+        arrays = observe(n, L, system, times, needed)
     if traces:
         model = detector_model(system)
         arrays.update(
