@@ -320,3 +320,42 @@ def test_a_general_body_reduces_its_series_too(tmp_path):
     ):
         with pytest.raises(ConfigError, match=says):
             parse_config({**RIGID, "output": {**RIGID["output"], **bad}})
+
+
+def test_the_summary_figure_is_drawn_from_the_statistics(tmp_path, reduced):
+    """A file with only the reductions (no series) gives the run's summary figure."""
+    from nanorotor.plots import plot_run_summary
+
+    assert "energy" not in reduced
+    png = plot_run_summary(reduced, tmp_path / "s.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_reproduce_fig3_from_final_energies_gives_the_numbers_of_the_full_series(tmp_path):
+    """fig3 writes final energies only (plus a one-sample run and a one-trajectory run): its
+    numbers are bitwise those of the runs that write every energy series."""
+    from nanorotor.reproduce import fig3
+    from nanorotor.reproduce.common import THETA_ELLIPTICAL, paper_config, run_to_file
+
+    s, figs = fig3.run(tmp_path, trajectories=6, workers=1)
+    keys = {"run": {"trajectories": 6, "seed": 1}}
+    lin = run_to_file(paper_config(**keys), tmp_path / "full_lin.nc", workers=1)
+    ell = run_to_file(
+        paper_config(**keys, trap={"ellipticity": THETA_ELLIPTICAL}, feedback={"signal": "xi+eta"}),
+        tmp_path / "full_ell.nc",
+        workers=1,
+    )
+    new = {n: _open(tmp_path / f"fig3_{n}.nc") for n in ("linear", "elliptical", "initial")}
+    one = _open(tmp_path / "fig3_trajectory0.nc")
+    assert "energy" not in new["linear"] and "energy" not in new["elliptical"]
+    assert np.array_equal(new["linear"]["energy_final"], lin["energy"][:, -1])
+    assert np.array_equal(new["elliptical"]["energy_final"], ell["energy"][:, -1])
+    assert np.array_equal(new["initial"]["energy"][:, 0], lin["energy"][:, 0])
+    assert np.array_equal(one["energy"][0], lin["energy"][0])
+    from nanorotor.reproduce.common import _num, mean_sem
+
+    rows = {r["quantity"]: r["ours"] for r in s.rows}
+    assert rows["(c) mean final energy, linear, py"] == _num(mean_sem(lin["energy"][:, -1])[0])
+    assert rows["(b) mean initial energy"] == _num(mean_sem(lin["energy"][:, 0])[0])
+    lin.close()
+    ell.close()
