@@ -134,9 +134,12 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
         run_ensemble(cfg, out, workers=1, chunk_size=9, progress=progress)
     chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.nc"))
     assert 0 < len(chunks) < 8 and not out.exists()
+    from nanorotor import io
     from nanorotor.io import planned_bytes
+    from nanorotor.outputs import wiring
     from nanorotor.outputs.wiring import size_kwargs
 
+    assert io._PARTIAL_PREFIX == wiring.PARTIAL_PREFIX  # the checkpoint's packed partials
     planned = planned_bytes([], 9, S, **size_kwargs(cfg))  # the space check's estimate
     for c in chunks:
         assert c.stat().st_size <= planned <= 3 * c.stat().st_size, (c.name, planned)

@@ -10,26 +10,24 @@ arrays of before (the observables of ``variables``).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 
 from ..system import System
 from ..variables import SERIES_VARIABLES
 from .detector import DETECTOR_SIGNALS, detector_model, detector_traces
-from .results import ChunkPartials, OutputPlan
+from .results import OutputPlan
 
 __all__ = [
     "PARTIAL_PREFIX",
     "output_plan",
     "chunk_outputs",
-    "split_partials",
     "trace_noise_psd",
     "size_kwargs",
     "written_series",
 ]
 
-#: checkpoint keys of the partials: PARTIAL_PREFIX + ChunkPartials.to_arrays() key
+#: checkpoint keys of the partials: PARTIAL_PREFIX + ChunkPartials.to_arrays() key (the same
+#: prefix as ``nanorotor.io._PARTIAL_PREFIX``, which packs them into one variable)
 PARTIAL_PREFIX = "partial__"
 
 
@@ -131,18 +129,3 @@ def chunk_outputs(
         result[name] = arr
     result.update(partial_arrays)
     return result
-
-
-def split_partials(
-    arrays: Mapping[str, np.ndarray],
-) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """(per-trajectory arrays, partial arrays without the prefix) of a checkpoint's arrays."""
-    plain = {k: v for k, v in arrays.items() if not k.startswith(PARTIAL_PREFIX)}
-    parts = {k[len(PARTIAL_PREFIX) :]: v for k, v in arrays.items() if k.startswith(PARTIAL_PREFIX)}
-    return plain, parts
-
-
-def merge_chunk(total: ChunkPartials, plan: OutputPlan, arrays: Mapping[str, np.ndarray]) -> None:
-    """Merge the partials of one checkpoint's ``arrays`` into ``total``."""
-    _, parts = split_partials(arrays)
-    total.merge(plan.from_arrays(parts))
