@@ -30,6 +30,7 @@ from .io import (
     write_results,
 )
 from .observables import observables, rigid_observables
+from .outputs.wiring import chunk_outputs, size_kwargs
 from .rigid_system import RigidSystem
 from .safety import (
     OutputLock,
@@ -204,8 +205,17 @@ def trajectory_observables(
 
 
 def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
-    """Observables of trajectories ``indices`` (a pure function of config and indices)."""
-    return trajectory_observables(config, indices, workers)
+    """Observables of trajectories ``indices`` (a pure function of config and indices), with
+    the partials of the ``[output]`` reductions when the config asks for any
+    (:func:`nanorotor.outputs.wiring.chunk_outputs`)."""
+    out = config.output
+    if not (out.reduces or out.precision or {"p45", "px"} & set(out.variables)):
+        return trajectory_observables(config, indices, workers)
+    system = config.system()
+    times = config.sample_times()
+    states = initial_states(config, system, indices)
+    a, b = integrate_states(config, system, states, times, workers=workers, indices=indices)
+    return chunk_outputs(config, system, a, b, times, np.atleast_1d(indices))
 
 
 def file_attrs(config: Config) -> dict:
@@ -286,16 +296,17 @@ def run_ensemble(
         )
         try:
             S, names = config.n_samples, config.output.variables
-            results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S)
+            kw = size_kwargs(config)
+            results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, **kw)
             if not store.chunks:  # by arithmetic, before a list of chunks is even made
-                ensure_space(store, [chunks_bytes(names, N, S, size)], output, results_bytes)
+                ensure_space(store, [chunks_bytes(names, N, S, size, **kw)], output, results_bytes)
             bounds = [(k, np.arange(k * size, min(N, (k + 1) * size))) for k in range(n_chunks)]
             pending = [(k, idx) for k, idx in bounds if not store.done(k)]
             done = N - sum(len(idx) for _, idx in pending)
             if store.chunks:  # resuming: what is left
                 ensure_space(
                     store,
-                    [planned_bytes(names, len(idx), S) for _, idx in pending],
+                    [planned_bytes(names, len(idx), S, **kw) for _, idx in pending],
                     output,
                     results_bytes,
                 )
@@ -325,6 +336,8 @@ def run_ensemble(
                 bounds=[(int(idx[0]), int(idx[-1]) + 1) for _, idx in bounds],
                 attrs=file_attrs(config),
                 check=lambda: guard.check(done, N),
+                reductions=kw["reductions"],
+                series_dtype=config.output.series_dtype,
             )
         except BaseException:
             if not store.chunks:
