@@ -100,6 +100,30 @@ def test_statistics_and_psd_equal_numpy_and_scipy_of_the_series(full):
     assert ds["p45"].attrs["units"] == "W"  # detector traces as series
 
 
+def test_psd_over_a_time_span_is_welch_of_those_samples(tmp_path, full):
+    """psd_span = [start, stop) takes samples start <= t < stop only: scipy's Welch of that
+    slice of the same run's series, mean over trajectories."""
+    cfg = parse_config(
+        _data(variables=["p_y"], psd=["p_y"], psd_window="40 us", psd_span=["60 us", "160 us"])
+    )
+    ds = _open(run_ensemble(cfg, tmp_path / "span.nc", workers=1, chunk_size=N))
+    x = full["p_y"].values[:, 30:80]  # t = 60 us .. 158 us
+    assert np.array_equal(ds["p_y"].values, full["p_y"].values)
+    f, p = welch(x, fs=1 / DT, window="hann", nperseg=NPERSEG, axis=-1)
+    np.testing.assert_allclose(ds["p_y_psd"].values, p.mean(axis=0), rtol=1e-12)
+    whole = welch(full["p_y"].values, fs=1 / DT, nperseg=NPERSEG, axis=-1)[1].mean(axis=0)
+    assert np.max(np.abs(ds["p_y_psd"].values / whole - 1)) > 1e-3  # the span matters
+    assert ds["p_y_psd"].attrs["span_start_s"] == pytest.approx(60e-6)
+    for span, says in (
+        (["160 us", "60 us"], "start < stop"),
+        (["60 us", "250 us"], "after the end"),
+        (["61 us", "160 us"], "whole number"),
+        (["60 us", "90 us"], "longer than output.psd_span"),
+    ):
+        with pytest.raises(ConfigError, match=says):
+            parse_config(_data(psd=["p_y"], psd_window="40 us", psd_span=span))
+
+
 def test_reductions_without_series_are_those_with_them(full, reduced):
     """variables = [] writes no series; the reductions are bitwise those of the run that also
     writes them (the series are computed for the reductions either way)."""
@@ -362,3 +386,28 @@ def test_reproduce_fig3_from_final_energies_gives_the_numbers_of_the_full_series
     assert rows["(b) mean initial energy"] == _num(mean_sem(lin["energy"][:, 0])[0])
     lin.close()
     ell.close()
+
+
+def test_reproduce_fig5_from_psd_outputs_gives_the_welch_of_the_full_series(tmp_path):
+    """fig5's spectra come from [output] psd over psd_span (no series written); they are the
+    Welch PSDs of the first and last 4 ms of the same trajectory's full p_y series."""
+    from nanorotor.reproduce import fig5
+    from nanorotor.reproduce.common import THETA_ELLIPTICAL, paper_config
+
+    s, _ = fig5.run(tmp_path / "new")
+    cfg = paper_config(
+        run={"trajectories": 1, "seed": 1},
+        trap={"ellipticity": THETA_ELLIPTICAL},
+        feedback={"signal": "xi+eta"},
+        output={"sample_interval": "0.5 us", "variables": ["p_y"]},
+    )
+    with xr.open_dataset(run_ensemble(cfg, tmp_path / "series.nc")) as ds:
+        t, py = ds["time"].values, ds["p_y"].values[0]
+    for label, sel in (("before", t < 4e-3), ("after", t > t[-1] - 4e-3)):
+        with xr.open_dataset(tmp_path / "new" / f"fig5_elliptical_{label}.nc") as d:
+            assert "p_y" not in d.data_vars
+            got = d["p_y_psd"].values
+        _, p = welch(py[sel], fs=1 / 0.5e-6, nperseg=4096)
+        assert np.array_equal(got, p), label
+    rows = [r for r in s.rows if r["quantity"].startswith("elliptical")]
+    assert len(rows) == 4 and all(r["ours"] > 1e6 for r in rows)

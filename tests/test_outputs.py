@@ -274,8 +274,8 @@ def test_overlapping_missing_and_mismatched_chunks_are_refused(data0):
     with pytest.raises(ValueError, match="different runs"):
         MomentsPartial(300).merge(MomentsPartial(301))
     with pytest.raises(ValueError, match="different runs"):
-        PSDPartial(3, sample_interval=DT, nperseg=8).merge(
-            PSDPartial(3, sample_interval=DT, nperseg=16)
+        PSDPartial(3, sample_interval=DT, nperseg=8, start=0, stop=64).merge(
+            PSDPartial(3, sample_interval=DT, nperseg=16, start=0, stop=64)
         )
     with pytest.raises(TypeError):
         MomentsPartial(3).merge(QuantilePartial(3))
@@ -283,7 +283,7 @@ def test_overlapping_missing_and_mismatched_chunks_are_refused(data0):
         FinalPartial(3).add_rows(2, np.ones((2, 4)))
     with pytest.raises(ValueError, match="whole number"):
         OutputPlan(3, DT, 64, psd=("p_y",), psd_window=32.5 * DT)
-    with pytest.raises(ValueError, match="longer than the run"):
+    with pytest.raises(ValueError, match="longer than the span of the PSD"):
         OutputPlan(3, DT, 16, psd=("p_y",), psd_window=WINDOW)
 
 

@@ -480,6 +480,10 @@ class OutputConfig(_Section):
     final: list[Literal[REDUCIBLE_VARIABLES]] | None = None  # type: ignore[valid-type]
     psd: list[Literal[REDUCIBLE_VARIABLES]] | None = None  # type: ignore[valid-type]
     psd_window: Time | None = Field(default=None, gt=0)
+    #: optional [start, stop) (s) of the samples the PSD takes (default: the whole run)
+    psd_span: (
+        Annotated[list[Annotated[Time, Field(ge=0)]], Field(min_length=2, max_length=2)] | None
+    ) = None
     precision: Literal[PRECISIONS] | None = None  # type: ignore[valid-type]
 
     @model_validator(mode="after")
@@ -493,7 +497,37 @@ class OutputConfig(_Section):
             raise ValueError(
                 "output.psd needs output.psd_window, the Welch segment length (e.g. '4 ms')"
             )
+        if self.psd_span is not None:
+            if not self.psd:
+                raise ValueError("output.psd_span is the time span of output.psd: set psd too")
+            start, stop = self.psd_span
+            if not stop > start:
+                raise ValueError(
+                    f"output.psd_span = [{start:g}, {stop:g}] s must have start < stop"
+                )
         return self
+
+    def psd_sample_range(self, n_samples: int) -> tuple[int, int]:
+        """[i0, i1) of the samples the PSD takes (t_i = i sample_interval)."""
+        if self.psd_span is None:
+            return 0, n_samples
+        dt = self.sample_interval
+        bounds = []
+        for label, t in zip(("start", "stop"), self.psd_span, strict=True):
+            ratio = t / dt
+            i = int(round(ratio))
+            if abs(ratio - i) > 1e-6 * max(1.0, ratio):
+                raise ValueError(
+                    f"output.psd_span {label} = {t:g} s must be a whole number of "
+                    f"output.sample_interval = {dt:g} s"
+                )
+            bounds.append(i)
+        i0, i1 = bounds
+        if i1 > n_samples - 1:
+            raise ValueError(
+                f"output.psd_span stop = {self.psd_span[1]:g} s is after the end of the run"
+            )
+        return i0, i1
 
     @property
     def series_dtype(self) -> str:
@@ -611,6 +645,12 @@ class Config(_Section):
             if round(r) > self.n_samples:
                 raise ValueError(
                     f"output.psd_window = {w:g} s is longer than run.duration = {T:g} s"
+                )
+            i0, i1 = self.output.psd_sample_range(self.n_samples)
+            if i1 - i0 < round(r):
+                raise ValueError(
+                    f"output.psd_window = {w:g} s is longer than output.psd_span "
+                    f"({(i1 - i0) * dt:g} s of samples)"
                 )
         out = self.output
         traces = {"p45", "px"} & {*out.variables, *(out.statistics or ()), *(out.final or ())}

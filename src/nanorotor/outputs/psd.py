@@ -59,15 +59,21 @@ class PSDPartial(BlockedPartial):
     (samples per segment). ``result()``: {"psd": (F,), "frequency": (F,) in Hz}."""
 
     kind = "psd"
-    param_names = ("sample_interval", "nperseg")
+    param_names = ("sample_interval", "nperseg", "start", "stop")
 
     def _validate_params(self) -> None:
         n = self.params["nperseg"]
         if n != math.floor(n) or n < 2 or not self.params["sample_interval"] > 0:
             raise ValueError(f"bad PSD parameters {self.params}")
+        i0, i1 = self.params["start"], self.params["stop"]
+        if i0 != math.floor(i0) or i1 != math.floor(i1) or not 0 <= i0 < i1:
+            raise ValueError(f"bad PSD sample range {self.params}")
 
     def _block(self, rows: np.ndarray) -> dict[str, np.ndarray]:
-        pxx = welch_rows(rows, self.params["sample_interval"], int(self.params["nperseg"]))
+        i0, i1 = int(self.params["start"]), int(self.params["stop"])
+        pxx = welch_rows(
+            rows[:, i0:i1], self.params["sample_interval"], int(self.params["nperseg"])
+        )
         total = pxx[0].copy()
         for i in range(1, pxx.shape[0]):
             total = total + pxx[i]

@@ -78,6 +78,8 @@ class OutputPlan:
     final: tuple[str, ...] = ()
     psd: tuple[str, ...] = ()
     psd_window: float | None = None
+    #: [i0, i1) of the samples the PSD takes (None: all)
+    psd_samples: tuple[int, int] | None = None
     block: int = BLOCK
 
     def __post_init__(self) -> None:
@@ -88,11 +90,19 @@ class OutputPlan:
         if self.psd:
             if self.psd_window is None:
                 raise ValueError("psd needs psd_window (s)")
-            if self.nperseg > self.n_samples:
+            i0, i1 = self.psd_range
+            if not (0 <= i0 < i1 <= self.n_samples):
+                raise ValueError(f"psd samples [{i0}, {i1}) outside the run's {self.n_samples}")
+            if self.nperseg > i1 - i0:
                 raise ValueError(
-                    f"psd_window {self.psd_window:g} s is longer than the run "
-                    f"({self.n_samples} samples of {self.sample_interval:g} s)"
+                    f"psd_window {self.psd_window:g} s is longer than the span of the PSD "
+                    f"({i1 - i0} samples of {self.sample_interval:g} s)"
                 )
+
+    @property
+    def psd_range(self) -> tuple[int, int]:
+        """[i0, i1) of the samples the PSD takes."""
+        return (0, self.n_samples) if self.psd_samples is None else tuple(self.psd_samples)
 
     @property
     def nperseg(self) -> int:
@@ -115,7 +125,13 @@ class OutputPlan:
             out += [(v, MomentsPartial, {}), (v, QuantilePartial, {})]
         out += [(v, FinalPartial, {}) for v in self.final]
         if self.psd:
-            psd = {"sample_interval": self.sample_interval, "nperseg": float(self.nperseg)}
+            i0, i1 = self.psd_range
+            psd = {
+                "sample_interval": self.sample_interval,
+                "nperseg": float(self.nperseg),
+                "start": float(i0),
+                "stop": float(i1),
+            }
             out += [(v, PSDPartial, psd) for v in self.psd]
         return out
 
@@ -243,6 +259,9 @@ class OutputPlan:
                     "long_name": f"one-sided PSD of {v}, Welch (Hann), mean over trajectories",
                     "segment_length_s": self.psd_window,
                     "nperseg": self.nperseg,
+                    # the samples it takes: t in [span_start_s, span_stop_s)
+                    "span_start_s": self.psd_range[0] * self.sample_interval,
+                    "span_stop_s": self.psd_range[1] * self.sample_interval,
                 },
             )
         if self.psd:

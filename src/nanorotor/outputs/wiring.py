@@ -44,6 +44,7 @@ def output_plan(config) -> OutputPlan | None:
         final=tuple(out.final or ()),
         psd=tuple(out.psd or ()),
         psd_window=out.psd_window,
+        psd_samples=out.psd_sample_range(config.n_samples) if out.psd else None,
     )
 
 

@@ -5,18 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy.signal import welch
 
 from ..models.small_angle import normal_mode_frequencies
 from ..plots import plt
 from .common import THETA_ELLIPTICAL, Summary, paper_config, run_to_file
 
 WINDOW = 4e-3  # s of signal for each PSD
-
-
-def _psd(x, dt):
-    f, p = welch(x, fs=1 / dt, nperseg=min(x.size, 4096))
-    return 2 * np.pi * f, p
+SAMPLE = 0.5e-6  # s between samples
+NPERSEG = 4096  # Welch segment (samples): 2.048 ms
+DURATION = 80e-3
 
 
 def _peaks(w, p, targets):
@@ -35,24 +32,33 @@ def run(out: Path, trajectories: int = 1, seed: int = 1, workers=None, progress=
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     cases = (("linear", 0.0, "py"), ("elliptical", THETA_ELLIPTICAL, "xi+eta"))
     for ax, (name, th, sig) in zip(axes, cases, strict=True):
-        cfg = paper_config(
-            run={"trajectories": 1, "seed": seed},
-            trap={"ellipticity": th},
-            feedback={"signal": sig},
-            output={"sample_interval": "0.5 us", "variables": ["p_y"]},
+        # the PSD of p_y over the first and the last 4 ms, computed while the trajectory runs
+        # ([output] psd with psd_span): no series is written. The "after" run is one sample
+        # longer so that its span is the samples 76 ms < t <= 80 ms of the 80 ms run.
+        spans = (
+            ("before (0-4 ms)", DURATION, 0.0, "C0"),
+            ("after (76-80 ms)", DURATION + SAMPLE, DURATION - WINDOW + SAMPLE, "C3"),
         )
-        ds = run_to_file(cfg, out / f"fig5_{name}.nc", workers=workers, progress=progress)
-        d = ds.isel(trajectory=0)
-        t, py = d["time"].values, d["p_y"].values
-        dt = t[1] - t[0]
-        system = cfg.system()
-        wc = system.omega_c(float(d["omega3"]))
-        wp, wm = normal_mode_frequencies(system.omega_xi, system.omega_eta, wc)
-        for label, sel, style in (
-            ("before (0-4 ms)", t < WINDOW, "C0"),
-            ("after (76-80 ms)", t > t[-1] - WINDOW, "C3"),
-        ):
-            w, p = _psd(py[sel], dt)
+        for label, duration, start, style in spans:
+            cfg = paper_config(
+                run={"trajectories": 1, "seed": seed, "duration": duration},
+                trap={"ellipticity": th},
+                feedback={"signal": sig},
+                output={
+                    "sample_interval": SAMPLE,
+                    "variables": [],
+                    "psd": ["p_y"],
+                    "psd_window": NPERSEG * SAMPLE,
+                    "psd_span": [start, start + WINDOW],
+                },
+            )
+            tag = "before" if start == 0 else "after"
+            ds = run_to_file(cfg, out / f"fig5_{name}_{tag}.nc", workers=workers, progress=progress)
+            system = cfg.system()
+            wc = system.omega_c(float(ds["omega3"].isel(trajectory=0)))
+            wp, wm = normal_mode_frequencies(system.omega_xi, system.omega_eta, wc)
+            w = 2 * np.pi * ds["frequency"].values
+            p = ds["p_y_psd"].values
             ax.semilogy(w / 1e6, p, color=style, lw=0.8, label=label)
             width = max(0.4 * abs(wc), 2e4)
             (w1, h1), (w2, h2) = _peaks(w, p, [(wm, width), (wp, width)])
