@@ -44,6 +44,8 @@ EXPECTED = {
     "run.seed": "1",
     "run.chunk_size": "1",
     "output.sample_interval": "s",
+    "output.psd_window": "s",
+    "output.psd_span": "s",
 }
 
 
