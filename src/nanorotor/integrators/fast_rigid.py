@@ -1,0 +1,274 @@
+"""The fast route of a general rigid body: the compiled splitting kernel (.rigid_kernel).
+
+    integrate_rigid_fast(rotor, feedback, q0, pi0, times, *, steps_per_period=None,
+                         temperature=300.0, workers=None, rng_state=None, noise=None,
+                         integrator=None, kinetic=None) -> (q (N, S, 4), pi (N, S, 3))
+
+Same composition table (nanorotor.integrators.compositions, default blanes-moan-6) and step rule
+(.step_rule: steps per period from the feedback depth) as the symmetric top, with the period of
+the fastest small-angle libration. The drift (free rigid body) is split as in .rigid_flows; the
+named kinetic splittings are :data:`KINETIC_SPLITTINGS` (measured in docs/integrator.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.constants as sc
+
+from ..models.rigid import (
+    RIGID_TERMS,
+    RigidFeedback,
+    RigidRotor,
+    lab_inertia,
+    libration_modes,
+    normalize_quaternion,
+)
+from ..noise.rigid_noise import RigidNoise, rigid_ou_parameters, rigid_shot_parameters
+from .compositions import Composition, composition
+from .step_rule import choose_step, steps_per_period_for
+
+__all__ = [
+    "KINETIC_SPLITTINGS",
+    "DEFAULT_KINETIC",
+    "integrate_rigid_fast",
+    "rigid_kernel_parameters",
+    "rigid_step",
+    "rigid_feedback_depth",
+    "drift_sequence",
+]
+
+_CBRT2 = 2.0 ** (1.0 / 3.0)
+_Y4 = [1.0 / (2.0 - _CBRT2), -_CBRT2 / (2.0 - _CBRT2), 1.0 / (2.0 - _CBRT2)]
+
+#: the kinetic splittings: (Casimir part used, Strang weights of the axis rotations)
+KINETIC_SPLITTINGS: dict[str, tuple[bool, tuple[float, ...]]] = {
+    # |pi|^2/(2 I_r) exactly + one Strang step A(1/2) B(1) A(1/2) of the two remaining axes
+    "casimir-strang": (True, (1.0,)),
+    # the same with two Strang sub-steps
+    "casimir-strang-2": (True, (0.5, 0.5)),
+    # the same with Yoshida's fourth-order triple jump of Strang steps
+    "casimir-yoshida-4": (True, tuple(_Y4)),
+    # Dullweber, Leimkuhler & McLachlan (1997): X(1/2) Y(1/2) Z(1) Y(1/2) X(1/2), no Casimir part
+    "dlm": (False, (1.0,)),
+}
+DEFAULT_KINETIC = "casimir-yoshida-4"
+
+
+def drift_sequence(
+    rotor: RigidRotor, kinetic: str | None = None
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """(1/I_r, axes, half-angle coefficients) of the drift's splitting: the Casimir rotation
+    |pi|^2/(2 I_r) (1/I_r = 0 without it) and the axis rotations, each b = coef pi_axis tau.
+
+    The reference axis r is the one with the middle 1/I (the remainder coefficients c_k =
+    1/I_k - 1/I_r are then smallest and of opposite sign); for two equal moments it is one of
+    the pair, so one axis rotation is left and the drift is exact. The outer axis (half weights)
+    is the one with the smaller |c|."""
+    name = DEFAULT_KINETIC if kinetic is None else kinetic
+    if name not in KINETIC_SPLITTINGS:
+        raise ValueError(f"kinetic must be one of {', '.join(KINETIC_SPLITTINGS)}; got {name!r}")
+    casimir, weights = KINETIC_SPLITTINGS[name]
+    inv = 1.0 / rotor.inertia
+    if casimir:
+        order = np.argsort(inv, kind="stable")
+        r = int(order[1])  # with two equal moments one of the pair: one axis term is left
+        inv_r = float(inv[r])
+        others = [k for k in range(3) if k != r]
+        coef = {k: float(inv[k] - inv_r) for k in others}
+        live = [k for k in others if coef[k] != 0.0]
+        if len(live) <= 1:
+            axes = live
+            ws = [1.0] * len(live)
+        else:
+            outer, inner = sorted(live, key=lambda k: abs(coef[k]))
+            axes, ws = [], []
+            for w in weights:  # A(w/2) B(w) A(w/2), adjacent A's merged
+                if axes and axes[-1] == outer:
+                    ws[-1] += 0.5 * w
+                else:
+                    axes.append(outer)
+                    ws.append(0.5 * w)
+                axes += [inner, outer]
+                ws += [w, 0.5 * w]
+        cf = [0.5 * w * coef[k] for k, w in zip(axes, ws, strict=True)]
+        return inv_r, np.array(axes, dtype=np.int64), np.array(cf)
+    axes = [0, 1, 2, 1, 0]
+    ws = [0.5, 0.5, 1.0, 0.5, 0.5]
+    cf = [0.5 * w * inv[k] for k, w in zip(axes, ws, strict=True)]
+    return 0.0, np.array(axes, dtype=np.int64), np.array(cf)
+
+
+def rigid_feedback_depth(
+    rotor: RigidRotor, feedback: RigidFeedback | None, temperature: float
+) -> float:
+    """chi_max R_f^2 k_B T / (J_k omega_k), the largest over the confined small-angle modes k
+    (J_k the lab moment about the mode's axis): the modulation depth for thermal states at
+    ``temperature``, as step_rule.feedback_depth for the symmetric top (0 without feedback)."""
+    if feedback is None or not feedback.active:
+        return 0.0
+    chi_max = float(np.max(feedback.strength_table()[1]))
+    w, _ = libration_modes(rotor)
+    J = np.diag(lab_inertia(rotor))
+    wmax = float(np.max(w))
+    ok = w > 1e-3 * wmax
+    return float(
+        chi_max * rotor.feedback_length**2 * sc.k * temperature * np.max(1.0 / (J[ok] * w[ok]))
+    )
+
+
+def rigid_step(
+    rotor: RigidRotor,
+    feedback: RigidFeedback | None,
+    interval: float,
+    *,
+    steps_per_period: float | None = None,
+    temperature: float = 300.0,
+) -> tuple[float, int]:
+    """(dt, steps_per_sample) for samples ``interval`` apart: steps per period of the fastest
+    libration from the feedback depth (step_rule.steps_per_period_for) unless given."""
+    w = max(libration_modes(rotor)[0])
+    if not w > 0:
+        raise ValueError("the rotor has no confined libration (E0 = 0?): give steps_per_period")
+    spp = steps_per_period or steps_per_period_for(
+        rigid_feedback_depth(rotor, feedback, temperature)
+    )
+    return choose_step(float(w), interval, spp)
+
+
+def rigid_kernel_parameters(
+    rotor: RigidRotor,
+    feedback: RigidFeedback | None,
+    dt: float,
+    steps_per_sample: int,
+    n_samples: int,
+    *,
+    t0: float = 0.0,
+    integrator: Composition | str | None = None,
+    noise: RigidNoise | None = None,
+    kinetic: str | None = None,
+):
+    """The kernel's parameter record (.rigid_kernel.RigidKernelParameters)."""
+    from .rigid_kernel import RigidKernelParameters
+
+    fb = feedback if feedback is not None else RigidFeedback()
+    terms = fb.terms
+    weights = np.array([1.0 if t in terms else 0.0 for t in RIGID_TERMS])
+    chi_times, chi_values = fb.strength_table()
+    method = composition(integrator)
+    a, b = method.arrays()
+    m_lo, m_hi = fb.clip_bounds()
+    al = rotor.polarizability_tensor
+    wx, wy = rotor.field_weights
+    inv_r, axes, cf = drift_sequence(rotor, kinetic)
+    nz = noise if noise is not None else RigidNoise()
+    kT = sc.k * nz.gas_temperature
+
+    def ou(h):
+        if not nz.gas:
+            return np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+        return rigid_ou_parameters(h, nz.gas_damping, rotor.inertia, kT)
+
+    return RigidKernelParameters(
+        inv_i=1.0 / rotor.inertia,
+        alpha=np.array([al[0, 0], al[0, 1], al[0, 2], al[1, 1], al[1, 2], al[2, 2]]),
+        w2x=2.0 * wx,
+        w2y=2.0 * wy,
+        e1=np.ascontiguousarray(rotor.long_axis),
+        e2=np.ascontiguousarray(rotor.middle_axis),
+        weights=weights,
+        has_signal=bool(terms),
+        r2=rotor.feedback_length**2,
+        chi_times=np.ascontiguousarray(chi_times, dtype=np.float64),
+        chi_values=np.ascontiguousarray(chi_values, dtype=np.float64),
+        t0=float(t0),
+        dt=float(dt),
+        steps_per_sample=int(steps_per_sample),
+        n_samples=int(n_samples),
+        drift=a,
+        kick=b,
+        inv_iref=inv_r,
+        rot_axis=axes,
+        rot_coef=cf,
+        m_lo=float(max(0.0, m_lo)),
+        m_hi=float(m_hi),
+        noise=int(nz.active),
+        ou=ou(dt),
+        ou_half=ou(0.5 * dt),
+        shot=rigid_shot_parameters(dt, rotor, nz.wavelength),
+        shot_half=rigid_shot_parameters(0.5 * dt, rotor, nz.wavelength),
+    )
+
+
+def integrate_rigid_fast(
+    rotor: RigidRotor,
+    feedback: RigidFeedback | None,
+    q0: np.ndarray,
+    pi0: np.ndarray,
+    times: np.ndarray,
+    *,
+    steps_per_period: float | None = None,
+    temperature: float = 300.0,
+    workers: int | None = None,
+    rng_state: np.ndarray | None = None,
+    noise: RigidNoise | None = None,
+    integrator: Composition | str | None = None,
+    kinetic: str | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q, pi) samples, (N, S, 4) and (N, S, 3), at equally spaced ``times`` (s; times[0] is the
+    time of the initial states q0 (N, 4), pi0 (N, 3) kg m^2/s, body frame).
+
+    ``steps_per_period``: overrides the step rule (per period of the fastest libration);
+    ``temperature`` (K): sets the feedback depth of the step rule (the run's temperature);
+    ``workers``: numba threads; ``noise``: a :class:`~nanorotor.noise.rigid_noise.RigidNoise`
+    (gas damping per body axis, shot noise), which needs ``rng_state`` ((N, 4) uint64,
+    nanorotor.streams.noise_rng_states; advanced in place); ``integrator``: a composition or its
+    name (default blanes-moan-6); ``kinetic``: the drift's splitting (default
+    :data:`DEFAULT_KINETIC`). Results depend on neither ``workers`` nor how the ensemble is
+    chunked (a run may be continued from its last sample with times starting there).
+    """
+    import numba
+
+    from .rigid_kernel import rigid_kernel
+
+    q0 = np.ascontiguousarray(normalize_quaternion(np.atleast_2d(q0)), dtype=np.float64)
+    pi0 = np.ascontiguousarray(np.atleast_2d(np.asarray(pi0, dtype=np.float64)))
+    N = q0.shape[0]
+    if pi0.shape != (N, 3):
+        raise ValueError(f"pi0 must have shape ({N}, 3), got {pi0.shape}")
+    times = np.asarray(times, dtype=float)
+    if times.ndim != 1 or times.size < 2:
+        raise ValueError("times must be a 1-D array of at least two equally spaced times")
+    interval = float(times[1] - times[0])
+    if not interval > 0 or not np.allclose(np.diff(times), interval, rtol=1e-9, atol=0.0):
+        raise ValueError("times must be increasing and equally spaced")
+    dt, sps = rigid_step(
+        rotor, feedback, interval, steps_per_period=steps_per_period, temperature=temperature
+    )
+    params = rigid_kernel_parameters(
+        rotor,
+        feedback,
+        dt,
+        sps,
+        times.size,
+        t0=float(times[0]),
+        integrator=integrator,
+        noise=noise,
+        kinetic=kinetic,
+    )
+    if params.noise:
+        if rng_state is None or rng_state.shape != (N, 4) or rng_state.dtype != np.uint64:
+            raise ValueError("noise needs rng_state, an (N, 4) uint64 array")
+    else:
+        rng_state = np.zeros((N, 4), dtype=np.uint64)
+    out_q = np.empty((N, times.size, 4))
+    out_pi = np.empty((N, times.size, 3))
+    if N == 0:
+        return out_q, out_pi
+    if workers:
+        numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
+    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, params)
+    if not math.isfinite(float(np.sum(out_pi))):
+        raise RuntimeError("rigid fast integration produced non-finite values")
+    return out_q, out_pi

@@ -1,0 +1,544 @@
+"""The compiled splitting kernel of a general rigid body (issue 13).
+
+State per trajectory: a unit quaternion q = (w, x, y, z) (body -> lab) and the body angular
+momentum pi (docs/rigid_body.md Eqs. R3-R4)::
+
+    q' = 1/2 q (x) (0, I^-1 pi),   pi' = pi x I^-1 pi + m(t) tau_b(q),
+    m = clip(1 + chi(t) R_f^2 c0(q) . pi, m_min, m_max)
+
+A step is a composition (nanorotor.integrators.compositions, the symmetric top's table) of the
+drift (free rigid body, .rigid_flows: a Casimir rotation about pi and symmetrically composed
+rotations about body axes) and the exact torque kick at fixed q. As in the symmetric top's kernel
+(.kernel): a step ending with a drift has it merged into the next leading drift, FSAL methods merge
+the last kick of a step into the next first kick (not at sample ends, across a chi breakpoint, or
+with noise), and the noise (.rigid_kernel's Ornstein-Uhlenbeck and shot-noise step, per body axis)
+is placed symmetrically around the deterministic steps. Everything besides the states is one
+record, :class:`RigidKernelParameters`, built by nanorotor.integrators.fast_rigid.
+
+Lanes: blocks of _LANES trajectories, one short array per quantity, branch-free loops; the rare
+cases (a half-angle >= 1/4 rad in a drift, a kick exponent >= 1e-2, a kick touching a finite
+modulation bound) are redone per lane by exact scalar code from saved copies, so a lane's result
+never depends on its neighbours (bitwise reproducible for any chunking or thread count).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
+from .rigid_flows import (
+    SERIES_P2,
+    cos_sinc,
+    cos_sinc_series,
+    kick_exact,
+    rotate_about_axis,
+    rotate_about_pi,
+)
+from .rng import normal
+
+__all__ = ["RigidKernelParameters", "rigid_kernel"]
+
+_LANES = 32
+_FMV = {"contract", "nsz", "arcp"}  # no reassociation: lane results do not depend on neighbours
+
+
+class RigidKernelParameters(NamedTuple):
+    """Everything the rigid kernel needs besides the states (SI units)."""
+
+    inv_i: np.ndarray  #: (1/I_x, 1/I_y, 1/I_z) (1/(kg m^2))
+    alpha: np.ndarray  #: body alpha (a_xx, a_xy, a_xz, a_yy, a_yz, a_zz) (C m^2/V)
+    w2x: float  #: 2 w_x = E0^2 cos^2 th / 2 (V^2/m^2)
+    w2y: float  #: 2 w_y = E0^2 sin^2 th / 2
+    e1: np.ndarray  #: long axis (body frame)
+    e2: np.ndarray  #: middle axis (body frame)
+    weights: np.ndarray  #: term weights (py, pz, xi, eta, zeta), 0 or 1
+    has_signal: bool  #: any signal term
+    r2: float  #: R_f^2 (m^2)
+    chi_times: np.ndarray  #: breakpoints of chi(t) (s), chi_times[0] = 0
+    chi_values: np.ndarray  #: chi on each interval (s/m^2)
+    t0: float  #: time of the initial state (s)
+    dt: float  #: step (s)
+    steps_per_sample: int
+    n_samples: int
+    drift: np.ndarray  #: the composition's drift weights
+    kick: np.ndarray  #: the composition's kick weights
+    inv_iref: float  #: 1/I_r of the Casimir part |pi|^2/(2 I_r) of the drift
+    rot_axis: np.ndarray  #: body axes (int64) of the drift's axis rotations, in order
+    rot_coef: np.ndarray  #: their half-angle rates: b = rot_coef * pi_axis * tau
+    m_lo: float  #: lower bound of the modulation
+    m_hi: float  #: upper bound of the modulation
+    noise: int  #: 1 if gas or shot noise is on
+    ou: np.ndarray  #: (e_x, e_y, e_z, s_x, s_y, s_z) of the OU step over dt
+    ou_half: np.ndarray  #: the same over dt / 2
+    shot: np.ndarray  #: (sqrt(2 K dt), E0 cos th, E0 sin th), K = hbar k^3 / (24 pi eps0)
+    shot_half: np.ndarray  #: the same over dt / 2
+
+
+# --------------------------------------------------------------------------------------------
+# drift
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _drift_block(Q, P, Qs, Ps, flag, tau, inv_iref, rot_axis, rot_coef):
+    """The drift of length tau for every lane (series path); lanes with a large angle are redone
+    exactly from the saved copies (Qs, Ps)."""
+    W = Q.shape[1]
+    big = False
+    h = 0.5 * tau * inv_iref
+    for l in range(W):
+        w = Q[0, l]
+        x = Q[1, l]
+        y = Q[2, l]
+        z = Q[3, l]
+        Qs[0, l] = w
+        Qs[1, l] = x
+        Qs[2, l] = y
+        Qs[3, l] = z
+        px = P[0, l]
+        py = P[1, l]
+        pz = P[2, l]
+        Ps[0, l] = px
+        Ps[1, l] = py
+        Ps[2, l] = pz
+        ux = px * h
+        uy = py * h
+        uz = pz * h
+        p2 = ux * ux + uy * uy + uz * uz
+        f = p2 >= SERIES_P2
+        flag[l] = f
+        big |= f
+        c, s = cos_sinc_series(p2)
+        Q[0, l], Q[1, l], Q[2, l], Q[3, l] = rotate_about_pi(w, x, y, z, ux, uy, uz, c, s)
+    for r in range(rot_axis.shape[0]):
+        k = rot_axis[r]
+        i = (k + 1) % 3
+        j = (k + 2) % 3
+        cf = rot_coef[r] * tau
+        for l in range(W):
+            b = cf * P[k, l]
+            b2 = b * b
+            f = b2 >= SERIES_P2
+            flag[l] |= f
+            big |= f
+            c, sn = cos_sinc_series(b2)
+            (
+                Q[0, l],
+                Q[1 + i, l],
+                Q[1 + j, l],
+                Q[1 + k, l],
+                P[i, l],
+                P[j, l],
+            ) = rotate_about_axis(
+                Q[0, l], Q[1 + i, l], Q[1 + j, l], Q[1 + k, l], P[i, l], P[j, l], c, sn * b
+            )
+    if big:
+        for l in range(W):
+            if flag[l]:
+                _drift_lane(Q, P, Qs, Ps, l, tau, inv_iref, rot_axis, rot_coef)
+
+
+@njit(cache=True, fastmath=_FMV)
+def _drift_lane(Q, P, Qs, Ps, l, tau, inv_iref, rot_axis, rot_coef):
+    """The drift of one lane from its saved copy, any angle (libm sin/cos where large)."""
+    h = 0.5 * tau * inv_iref
+    px = Ps[0, l]
+    py = Ps[1, l]
+    pz = Ps[2, l]
+    ux = px * h
+    uy = py * h
+    uz = pz * h
+    c, s = cos_sinc(ux * ux + uy * uy + uz * uz)
+    Q[0, l], Q[1, l], Q[2, l], Q[3, l] = rotate_about_pi(
+        Qs[0, l], Qs[1, l], Qs[2, l], Qs[3, l], ux, uy, uz, c, s
+    )
+    P[0, l] = px
+    P[1, l] = py
+    P[2, l] = pz
+    for r in range(rot_axis.shape[0]):
+        k = rot_axis[r]
+        i = (k + 1) % 3
+        j = (k + 2) % 3
+        b = rot_coef[r] * tau * P[k, l]
+        c, sn = cos_sinc(b * b)
+        (
+            Q[0, l],
+            Q[1 + i, l],
+            Q[1 + j, l],
+            Q[1 + k, l],
+            P[i, l],
+            P[j, l],
+        ) = rotate_about_axis(
+            Q[0, l], Q[1 + i, l], Q[1 + j, l], Q[1 + k, l], P[i, l], P[j, l], c, sn * b
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# torque and kick
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _rows(w, x, y, z):
+    """The rows u = R^T x, v = R^T y, r3 = R^T z of R(q) (unit q)."""
+    return (
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - w * z),
+        2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y),
+        2.0 * (y * z + w * x),
+        1.0 - 2.0 * (x * x + y * y),
+    )
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y):
+    """tau_b = 2 w_x (alpha u) x u + 2 w_y (alpha v) x v (Eq. R2 in the body frame)."""
+    axx, axy, axz, ayy, ayz, azz = al[0], al[1], al[2], al[3], al[4], al[5]
+    au0 = axx * u0 + axy * u1 + axz * u2
+    au1 = axy * u0 + ayy * u1 + ayz * u2
+    au2 = axz * u0 + ayz * u1 + azz * u2
+    av0 = axx * v0 + axy * v1 + axz * v2
+    av1 = axy * v0 + ayy * v1 + ayz * v2
+    av2 = axz * v0 + ayz * v1 + azz * v2
+    return (
+        w2x * (au1 * u2 - au2 * u1) + w2y * (av1 * v2 - av2 * v1),
+        w2x * (au2 * u0 - au0 * u2) + w2y * (av2 * v0 - av0 * v2),
+        w2x * (au0 * u1 - au1 * u0) + w2y * (av0 * v1 - av1 * v0),
+    )
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _feedback_vector(u0, u1, u2, v0, v1, v2, r0, r1, r2, e1, e2, wt, inv_i):
+    """c0 (body) with q q' = c0 . pi (Eq. R6): c0 = I^-1 R^T (n x g_n + m x g_m)."""
+    nx = u0 * e1[0] + u1 * e1[1] + u2 * e1[2]
+    ny = v0 * e1[0] + v1 * e1[1] + v2 * e1[2]
+    nz = r0 * e1[0] + r1 * e1[1] + r2 * e1[2]
+    qy = wt[0] * nx * ny
+    qz = wt[1] * nx * nz
+    gx = qy * ny + qz * nz
+    gy = qy * nx + wt[2] * ny
+    gz = qz * nx + wt[3] * nz
+    hx = ny * gz - nz * gy
+    hy = nz * gx - nx * gz
+    hz = nx * gy - ny * gx
+    if wt[4] != 0.0:
+        mx = u0 * e2[0] + u1 * e2[1] + u2 * e2[2]
+        my = v0 * e2[0] + v1 * e2[1] + v2 * e2[2]
+        mz = r0 * e2[0] + r1 * e2[1] + r2 * e2[2]
+        gm = wt[4] * mz
+        hx += my * gm
+        hy -= mx * gm
+    return (
+        inv_i[0] * (hx * u0 + hy * v0 + hz * r0),
+        inv_i[1] * (hx * u1 + hy * v1 + hz * r1),
+        inv_i[2] * (hx * u2 + hy * v2 + hz * r2),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# noise
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _shot_columns(al, u0, u1, u2):
+    """The columns b = x, y, z of M(u) = -[alpha u]_x + alpha [u]_x: M e_b = e_b x (alpha u) -
+    alpha (e_b x u) (body frame), so that the shot-noise diffusion from the field component along
+    the lab axis whose body components are u is K E_u^2 M^T M (nanorotor.noise.rigid_noise)."""
+    axx, axy, axz, ayy, ayz, azz = al[0], al[1], al[2], al[3], al[4], al[5]
+    a0 = axx * u0 + axy * u1 + axz * u2
+    a1 = axy * u0 + ayy * u1 + ayz * u2
+    a2 = axz * u0 + ayz * u1 + azz * u2
+    # u x e_x = (0, u2, -u1); u x e_y = (-u2, 0, u0); u x e_z = (u1, -u0, 0)
+    # e_x x a = (0, -a2, a1); e_y x a = (a2, 0, -a0); e_z x a = (-a1, a0, 0)
+    xa0 = axy * u2 - axz * u1
+    xa1 = ayy * u2 - ayz * u1
+    xa2 = ayz * u2 - azz * u1
+    ya0 = -axx * u2 + axz * u0
+    ya1 = -axy * u2 + ayz * u0
+    ya2 = -axz * u2 + azz * u0
+    za0 = axx * u1 - axy * u0
+    za1 = axy * u1 - ayy * u0
+    za2 = axz * u1 - ayz * u0
+    return (
+        xa0,
+        -a2 + xa1,
+        a1 + xa2,
+        a2 + ya0,
+        ya1,
+        -a0 + ya2,
+        -a1 + za0,
+        a0 + za1,
+        za2,
+    )
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou, shot, al):
+    """Gas (exact OU per body axis) and shot noise (Gaussian kick of pi with covariance
+    2 D_shot h, D_shot from the body alpha at the current q) over one (sub)step: their additive
+    covariance diag(s_i^2) + sigma^2 D is drawn with a 3 x 3 Cholesky factor (3 normals)."""
+    W = Q.shape[1]
+    for l in range(W):
+        c11 = 0.0
+        c22 = 0.0
+        c33 = 0.0
+        c12 = 0.0
+        c13 = 0.0
+        c23 = 0.0
+        if use_gas:
+            c11 = ou[3] * ou[3]
+            c22 = ou[4] * ou[4]
+            c33 = ou[5] * ou[5]
+        if use_shot:
+            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(Q[0, l], Q[1, l], Q[2, l], Q[3, l])
+            a = shot[0] * shot[1]
+            b = shot[0] * shot[2]
+            m00, m10, m20, m01, m11, m21, m02, m12, m22 = _shot_columns(al, u0, u1, u2)
+            n00, n10, n20, n01, n11, n21, n02, n12, n22 = _shot_columns(al, v0, v1, v2)
+            a2 = a * a
+            b2 = b * b
+            c11 += a2 * (m00 * m00 + m10 * m10 + m20 * m20) + b2 * (
+                n00 * n00 + n10 * n10 + n20 * n20
+            )
+            c22 += a2 * (m01 * m01 + m11 * m11 + m21 * m21) + b2 * (
+                n01 * n01 + n11 * n11 + n21 * n21
+            )
+            c33 += a2 * (m02 * m02 + m12 * m12 + m22 * m22) + b2 * (
+                n02 * n02 + n12 * n12 + n22 * n22
+            )
+            c12 += a2 * (m00 * m01 + m10 * m11 + m20 * m21) + b2 * (
+                n00 * n01 + n10 * n11 + n20 * n21
+            )
+            c13 += a2 * (m00 * m02 + m10 * m12 + m20 * m22) + b2 * (
+                n00 * n02 + n10 * n12 + n20 * n22
+            )
+            c23 += a2 * (m01 * m02 + m11 * m12 + m21 * m22) + b2 * (
+                n01 * n02 + n11 * n12 + n21 * n22
+            )
+        l11 = math.sqrt(c11)
+        l21 = c12 / l11 if l11 > 0.0 else 0.0
+        l31 = c13 / l11 if l11 > 0.0 else 0.0
+        l22 = math.sqrt(max(c22 - l21 * l21, 0.0))
+        l32 = (c23 - l31 * l21) / l22 if l22 > 0.0 else 0.0
+        l33 = math.sqrt(max(c33 - l31 * l31 - l32 * l32, 0.0))
+        g1 = normal(st, spare, has, l)
+        g2 = normal(st, spare, has, l)
+        g3 = normal(st, spare, has, l)
+        if use_gas:
+            P[0, l] *= ou[0]
+            P[1, l] *= ou[1]
+            P[2, l] *= ou[2]
+        P[0, l] += l11 * g1
+        P[1, l] += l21 * g1 + l22 * g2
+        P[2, l] += l31 * g1 + l32 * g2 + l33 * g3
+
+
+# --------------------------------------------------------------------------------------------
+# the kernel
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FMV, parallel=True)
+def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
+    """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
+    initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
+    p: :class:`RigidKernelParameters`."""
+    inv_i = p.inv_i
+    al = p.alpha
+    w2x = p.w2x
+    w2y = p.w2y
+    e1 = p.e1
+    e2 = p.e2
+    wt = p.weights
+    has_signal = p.has_signal
+    r2 = p.r2
+    chi_times = p.chi_times
+    chi_values = p.chi_values
+    t0 = p.t0
+    dt = p.dt
+    sps = p.steps_per_sample
+    nsamp = p.n_samples
+    a = p.drift
+    b = p.kick
+    inv_iref = p.inv_iref
+    rot_axis = p.rot_axis
+    rot_coef = p.rot_coef
+    m_lo = p.m_lo
+    m_hi = p.m_hi
+    noise = p.noise
+    ou = p.ou
+    ou_half = p.ou_half
+    shot = p.shot
+    shot_half = p.shot_half
+    use_gas = ou[0] < 1.0 or ou[1] < 1.0 or ou[2] < 1.0
+    use_shot = shot[0] > 0.0
+    bounded = m_lo > 0.0 or m_hi < math.inf
+    N = q0.shape[0]
+    W = _LANES
+    nblk = (N + W - 1) // W
+    ns = b.shape[0]
+    nchi = chi_times.shape[0]
+    sync = noise != 0
+    fsal = a[0] == 0.0 and a[ns] == 0.0
+    for blk in prange(nblk):
+        i0 = blk * W
+        m = min(W, N - i0)
+        Q = np.empty((4, W))
+        P = np.empty((3, W))
+        Qs = np.empty((4, W))
+        Ps = np.empty((3, W))
+        flag = np.zeros(W, dtype=np.bool_)
+        tbx = np.empty(W)
+        tby = np.empty(W)
+        tbz = np.empty(W)
+        s0a = np.empty(W)
+        kap = np.empty(W)
+        st = np.empty((W, 4), dtype=np.uint64)
+        spare = np.zeros(W)
+        has = np.zeros(W, dtype=np.bool_)
+        for l in range(W):
+            i = i0 + l if l < m else i0
+            for c in range(4):
+                Q[c, l] = q0[i, c]
+                st[l, c] = rng[i, c]
+            for c in range(3):
+                P[c, l] = pi0[i, c]
+        for l in range(m):
+            for c in range(4):
+                out_q[i0 + l, 0, c] = Q[c, l]
+            for c in range(3):
+                out_pi[i0 + l, 0, c] = P[c, l]
+        j = 0
+        step = 0
+        pend = 0.0
+        kpend = 0.0
+        for s in range(1, nsamp):
+            for _k in range(sps):
+                t = t0 + step * dt
+                while j + 1 < nchi and chi_times[j + 1] <= t + 1e-6 * dt:
+                    j += 1
+                chir2 = chi_values[j] * r2
+                plain = chir2 == 0.0 or not has_signal
+                last = sync or _k == sps - 1
+                merge = fsal and not last
+                if merge and j + 1 < nchi:
+                    merge = chi_times[j + 1] > t + dt + 1e-6 * dt
+                if noise != 0 and _k == 0:
+                    _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou_half, shot_half, al)
+                for sub in range(ns + 1):
+                    if sub < ns:
+                        tau = (a[sub] + pend) * dt
+                        pend = 0.0
+                    elif last:
+                        tau = a[ns] * dt
+                    else:
+                        pend = a[ns]
+                        break
+                    if tau != 0.0:
+                        _drift_block(Q, P, Qs, Ps, flag, tau, inv_iref, rot_axis, rot_coef)
+                    if sub == ns:
+                        break
+                    tk = (b[sub] + kpend) * dt if sub == 0 else b[sub] * dt
+                    kpend = 0.0
+                    if merge and sub == ns - 1:
+                        kpend = b[sub]
+                        continue
+                    if plain:
+                        for l in range(W):
+                            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
+                                Q[0, l], Q[1, l], Q[2, l], Q[3, l]
+                            )
+                            tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
+                            P[0, l] += tx * tk
+                            P[1, l] += ty * tk
+                            P[2, l] += tz * tk
+                        continue
+                    wide = False
+                    for l in range(W):
+                        u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(
+                            Q[0, l], Q[1, l], Q[2, l], Q[3, l]
+                        )
+                        tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
+                        cx, cy, cz = _feedback_vector(
+                            u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
+                        )
+                        px = P[0, l]
+                        py = P[1, l]
+                        pz = P[2, l]
+                        s0 = 1.0 + chir2 * (cx * px + cy * py + cz * pz)
+                        kp = chir2 * (cx * tx + cy * ty + cz * tz)
+                        xx = kp * tk
+                        e = 1.0 + xx * (
+                            0.5
+                            + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0)))
+                        )
+                        f = tk * s0 * e
+                        f = tk * m_lo if s0 <= m_lo else f
+                        f = tk * m_hi if s0 >= m_hi else f
+                        fl = abs(xx) >= 1e-2
+                        if bounded:
+                            s1 = s0 + xx * s0 * e
+                            fl |= (s0 <= m_lo and m_lo > 0.0) or s0 >= m_hi
+                            fl |= s1 <= m_lo or s1 >= m_hi
+                        flag[l] = fl
+                        wide |= fl
+                        tbx[l] = tx
+                        tby[l] = ty
+                        tbz[l] = tz
+                        s0a[l] = s0
+                        kap[l] = kp
+                        Ps[0, l] = px
+                        Ps[1, l] = py
+                        Ps[2, l] = pz
+                        P[0, l] = px + tx * f
+                        P[1, l] = py + ty * f
+                        P[2, l] = pz + tz * f
+                    if wide:
+                        for l in range(W):
+                            if flag[l]:
+                                F = kick_exact(s0a[l], kap[l], tk, m_lo, m_hi)
+                                P[0, l] = Ps[0, l] + tbx[l] * F
+                                P[1, l] = Ps[1, l] + tby[l] * F
+                                P[2, l] = Ps[2, l] + tbz[l] * F
+                step += 1
+                if noise != 0:
+                    half = _k == sps - 1
+                    _noise_block(
+                        Q,
+                        P,
+                        st,
+                        spare,
+                        has,
+                        use_gas,
+                        use_shot,
+                        ou_half if half else ou,
+                        shot_half if half else shot,
+                        al,
+                    )
+            for l in range(W):
+                w = Q[0, l]
+                x = Q[1, l]
+                y = Q[2, l]
+                z = Q[3, l]
+                r = 1.5 - 0.5 * (w * w + x * x + y * y + z * z)
+                Q[0, l] = w * r
+                Q[1, l] = x * r
+                Q[2, l] = y * r
+                Q[3, l] = z * r
+            for l in range(m):
+                for c in range(4):
+                    out_q[i0 + l, s, c] = Q[c, l]
+                for c in range(3):
+                    out_pi[i0 + l, s, c] = P[c, l]
+        for l in range(m):
+            for c in range(4):
+                rng[i0 + l, c] = st[l, c]
