@@ -389,3 +389,28 @@ def test_cluster_dumbbell_runs_as_the_symmetric_top():
     assert np.max(np.abs(body["energy"] / top["energy"] - 1)) < 1e-6
     for key in ("p_y", "p_z"):
         assert np.max(np.abs(body[key] - top[key])) < 1e-6
+
+
+def test_zeta_cools_the_lab_x_libration_and_xi_eta_do_not():
+    # reproduce asymmetric's claim on a reduced ensemble: with xi+eta+zeta every mode cools;
+    # with xi+eta the libration about lab x keeps its thermal energy. Bands: the three-signal
+    # run cools E_x 100-fold in 2 ms (a thermal mean of 16 has a relative SE ~ 1/4, so a
+    # 20-fold margin is far outside chance); without zeta E_x stays within a factor 2.
+    from nanorotor.ensemble import trajectory_observables
+    from nanorotor.reproduce.asymmetric import asymmetric_config
+
+    means = {}
+    for signal in ("xi+eta+zeta", "xi+eta"):
+        cfg = asymmetric_config(
+            run={"trajectories": 16, "duration": "2 ms", "seed": 2},
+            feedback={"signal": signal, "strength": "3e9 s/m^2"},
+            output={"sample_interval": "0.5 ms", "variables": ["mode_energy"]},
+        )
+        me = trajectory_observables(cfg, np.arange(16))["mode_energy"]
+        means[signal] = me.mean(axis=0)  # (time, mode)
+    start = means["xi+eta"][0]
+    assert np.allclose(means["xi+eta+zeta"][0], start)  # the same initial states
+    assert np.all(start > 100.0)  # ~ k_B T = 300 K per mode
+    assert np.all(means["xi+eta+zeta"][-1] < 0.01 * start)
+    assert np.all(means["xi+eta"][-1][1:] < 0.01 * start[1:])
+    assert 0.5 * start[0] < means["xi+eta"][-1][0] < 2.0 * start[0]
