@@ -232,7 +232,11 @@ def integrate_rigid_fast(
 
     from .rigid_kernel import rigid_kernel
 
-    q0 = np.ascontiguousarray(normalize_quaternion(np.atleast_2d(q0)), dtype=np.float64)
+    q0 = np.ascontiguousarray(np.atleast_2d(np.asarray(q0, dtype=np.float64)))
+    norm = np.linalg.norm(q0, axis=-1)
+    if q0.shape[-1] != 4 or np.any(np.abs(norm - 1.0) > 1e-12):
+        # kept as given when unit (a continued run starts from the kernel's own samples)
+        q0 = np.ascontiguousarray(normalize_quaternion(q0))
     pi0 = np.ascontiguousarray(np.atleast_2d(np.asarray(pi0, dtype=np.float64)))
     N = q0.shape[0]
     if pi0.shape != (N, 3):

@@ -281,7 +281,7 @@ def _shot_columns(al, u0, u1, u2):
     )
 
 
-@njit(cache=True, fastmath=_FMV, inline="always")
+@njit(cache=True, fastmath=_FMV)  # a call, not inlined: used twice, compiled once
 def _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou, shot, al):
     """Gas (exact OU per body axis) and shot noise (Gaussian kick of pi with covariance
     2 D_shot h, D_shot from the body alpha at the current q) over one (sub)step: their additive

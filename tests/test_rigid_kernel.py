@@ -1,0 +1,332 @@
+"""The fast engine of a general rigid body (issue 13): the compiled kernel against the DOP853
+reference route, long-run energy drift, the noise physics (gas equipartition per axis, shot-noise
+heating rate, reduction to the symmetric top's numbers), the symmetric-top equivalence and
+reproducibility for any chunking or thread count."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import constants as sc
+
+from nanorotor import noise as sym_noise
+from nanorotor.integrators.fast import integrate_vector
+from nanorotor.integrators.fast_rigid import (
+    KINETIC_SPLITTINGS,
+    drift_sequence,
+    integrate_rigid_fast,
+)
+from nanorotor.integrators.reference_rigid import integrate_rigid
+from nanorotor.integrators.rigid_flows import kick_exact
+from nanorotor.models import rigid as rg
+from nanorotor.noise.rigid_noise import (
+    RigidNoise,
+    rigid_shot_noise_diffusion,
+    rigid_shot_noise_heating_rate,
+    symmetric_top_damping,
+)
+from nanorotor.particle import Dumbbell
+from nanorotor.state import energy_vector
+from nanorotor.streams import noise_rng_states
+from nanorotor.system import System
+from nanorotor.trap import Trap
+
+# the standard asymmetric example of issue 13 (long axis = body z, middle = body y)
+EXAMPLE = dict(
+    moments_of_inertia=(1.0e-31, 0.8e-31, 0.3e-31),
+    polarizability=(3.0e-32, 3.3e-32, 4.3e-32),
+    field_amplitude=1.4e7,
+    ellipticity=0.39,
+    feedback_length=85e-9,
+)
+
+
+def _tilted_alpha() -> np.ndarray:
+    """The example's alpha with its axes tilted away from the principal axes of inertia."""
+    from scipy.spatial.transform import Rotation
+
+    Rt = Rotation.from_rotvec([0.25, -0.4, 0.3]).as_matrix()
+    return Rt @ np.diag(EXAMPLE["polarizability"]) @ Rt.T
+
+
+@pytest.fixture(scope="module")
+def example():
+    return rg.RigidRotor(**EXAMPLE)
+
+
+@pytest.fixture(scope="module")
+def tilted():
+    return rg.RigidRotor(**{**EXAMPLE, "polarizability": _tilted_alpha()})
+
+
+def _errors(rotor, a, b):
+    """(max relative energy error at any sample, max |R entry| error) of run a against b."""
+    ea, eb = rg.energy(rotor, *a), rg.energy(rotor, *b)
+    de = np.max(np.abs(ea - eb) / eb)
+    dR = np.max(np.abs(rg.rotation_matrix(a[0]) - rg.rotation_matrix(b[0])))
+    return float(de), float(dR)
+
+
+# --------------------------------------------------------------------------------------------
+# the sub-flows
+# --------------------------------------------------------------------------------------------
+
+
+def test_kick_matches_model_and_reverses():
+    """kick_exact is models.rigid.feedback_kick (forward), and the negative-time kick (the
+    compositions' negative weights) undoes the forward one, with and without modulation bounds."""
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        pi, tau = rng.normal(size=3), rng.normal(size=3)
+        c = 0.4 * rng.normal(size=3)
+        for bounds in ((0.0, math.inf), (0.5, 1.5), (0.9, 1.1)):
+            F = kick_exact(1.0 + c @ pi, c @ tau, 0.7, *bounds)
+            ref = rg.feedback_kick(pi, tau, c, 0.7, bounds)
+            assert np.max(np.abs(pi + tau * F - ref)) < 1e-13
+            p1 = pi + tau * F
+            back = kick_exact(1.0 + c @ p1, c @ tau, -0.7, *bounds)
+            assert np.max(np.abs(p1 + tau * back - pi)) < 1e-12
+
+
+def test_drift_sequence_is_exact_for_a_symmetric_top():
+    """Two equal moments: the Casimir part and a single axis rotation are left (exact free
+    symmetric top); an asymmetric body keeps the composed two-axis remainder."""
+    sym = rg.RigidRotor.from_symmetric_top(1.041e-31, 2.974e-32, 2.5e-19)
+    inv_r, axes, _ = drift_sequence(sym)
+    assert inv_r == 1.0 / 1.041e-31 and axes.tolist() == [2]
+    inv_r, axes, cf = drift_sequence(rg.RigidRotor(**EXAMPLE), "casimir-strang")
+    assert inv_r == 1.0 / 0.8e-31 and axes.tolist() == [0, 2, 0]
+    assert np.isclose(cf[0], 0.25 * (1 / 1.0e-31 - 1 / 0.8e-31))
+
+
+# --------------------------------------------------------------------------------------------
+# against the reference route
+# --------------------------------------------------------------------------------------------
+
+# (signal, chi, schedule, body): weak (chi R^2 kT/(J w) ~ 1e-3 .. 3e-2) and strong (~0.3-3)
+CASES = [
+    ("xi", 1e8, (), "example"),
+    ("eta", 1e8, (), "example"),
+    ("zeta", 1e8, (), "example"),
+    ("py", 1e7, (), "example"),
+    ("pz", 1e7, (), "example"),
+    ("xi+eta+zeta", 1e9, (), "example"),
+    ("xi+eta+zeta", 1e7, ((1.5e-4, 1e9), (3.5e-4, 1e10)), "example"),
+    ("xi+eta+zeta", 1e8, (), "tilted"),
+]
+
+
+@pytest.mark.parametrize("signal,chi,schedule,body", CASES)
+def test_default_method_matches_reference(signal, chi, schedule, body, example, tilted):
+    """Default method (blanes-moan-6, default kinetic splitting and step rule) vs DOP853 over
+    0.5 ms: energy within 1e-6 relative at every sample, rotation-matrix entries within 1e-6."""
+    rotor = example if body == "example" else tilted
+    fb = rg.RigidFeedback(signal, chi, schedule)
+    q0, pi0 = rg.thermal_states(rotor, [3], 21, 300.0)
+    times = np.linspace(0.0, 5e-4, 26)
+    fast = integrate_rigid_fast(rotor, fb, q0, pi0, times)
+    ref = integrate_rigid(rotor, q0, pi0, times, fb)
+    de, dR = _errors(rotor, fast, ref)
+    assert de < 1e-6 and dR < 1e-6, (de, dR)
+    if schedule:  # the schedule's chi = 1e10 cools
+        eps = rg.energy(rotor, *ref)[0]
+        assert eps[-1] < 0.5 * eps[0]
+
+
+def test_modulation_bound_converges(example):
+    """An engaged modulation limit: each kick is exact (crossings of the bound resolved), but m(t)
+    has kinks there, so the composition loses its order: at the default step (13 per period here)
+    the energy error over 0.2 ms is ~1e-4, at 256 steps per period ~2e-6 (docs/integrator.md).
+    Asserted: the limit is reached, and at 256 steps per period energy within 1e-5 and R entries
+    within 5e-6 of DOP853."""
+    fb = rg.RigidFeedback("xi+eta+zeta", 3e9, max_modulation=0.05)
+    q0, pi0 = rg.thermal_states(example, [4], 21, 300.0)
+    times = np.linspace(0.0, 2e-4, 11)
+    ref = integrate_rigid(example, q0, pi0, times, fb)
+    R = rg.rotation_matrix(ref[0][0])
+    m = rg.modulation(example, R, ref[1][0], fb.signal, 3e9)
+    assert np.any(np.abs(m - 1) > 0.05)  # the bound is reached
+    fine = integrate_rigid_fast(example, fb, q0, pi0, times, steps_per_period=256)
+    de, dR = _errors(example, fine, ref)
+    assert de < 1e-5 and dR < 5e-6, (de, dR)
+
+
+def test_mean_energy_drift_uncooled(example):
+    """An uncooled asymmetric thermal ensemble: mean-energy change < 1e-6 over 20 ms."""
+    q0, pi0 = rg.thermal_states(example, range(128), 8, 300.0)
+    times = np.linspace(0.0, 2e-2, 11)
+    q, pi = integrate_rigid_fast(example, None, q0, pi0, times)
+    E = rg.energy(example, q, pi).mean(axis=0)
+    assert abs(E[-1] / E[0] - 1) < 1e-6
+    assert np.max(np.abs(E / E[0] - 1)) < 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# the symmetric top
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("signal,chi", [("none", 0.0), ("xi+eta", 1e8)])
+def test_symmetric_body_matches_symmetric_top_engine(signal, chi):
+    """A rigid body with two equal moments (RigidRotor.from_symmetric_top) follows the
+    symmetric-top fast engine: energy within 1e-6 (relative) and the long axis within 1e-6 over
+    the same 0.5 ms run."""
+    theta = 3 * math.pi / 32
+    trap = Trap(angular_frequency=2.19e6, ellipticity=theta)
+    from nanorotor.feedback import Feedback
+    from nanorotor.thermal import thermal_states as sym_thermal_states
+
+    system = System(trap=trap, feedback=Feedback(signal, chi))
+    I_x, I_z = system.inertia_perp, system.inertia_axial
+    rotor = rg.RigidRotor.from_symmetric_top(I_x, I_z, system.depth, theta, system.feedback_length)
+    n0, L0 = sym_thermal_states(system, range(4), 17).to_vector(system)
+    # a body orientation with R e_z = n0 and pi = R^T L0
+    R0 = np.empty((4, 3, 3))
+    for k, n in enumerate(n0):
+        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        R0[k] = np.stack([a, np.cross(n, a), n], axis=1)
+    q0 = rg.quaternion_from_matrix(R0)
+    pi0 = np.einsum("kji,kj->ki", R0, L0)
+    times = np.linspace(0.0, 5e-4, 26)
+    n_s, L_s = integrate_vector(system, n0, L0, times)
+    q, pi = integrate_rigid_fast(rotor, rg.RigidFeedback(signal, chi), q0, pi0, times)
+    R = rg.rotation_matrix(q)
+    eps = rg.energy(rotor, q, pi)
+    eps_s = energy_vector(n_s, L_s, I_x, system.depth, theta)
+    assert np.max(np.abs(eps - eps_s) / eps_s) < 1e-6
+    assert np.max(np.abs(R[..., 2] - n_s)) < 1e-6
+
+
+def test_shot_noise_reduces_to_symmetric_top():
+    """For a symmetric top, the tensor formula is nanorotor.noise.shot_noise_diffusion (lab frame,
+    any axis) and the heating rate is shot_noise_heating_rate."""
+    p = Dumbbell(85e-9, 2000.0, 1.458)
+    a_x, a_z = (complex(a).real for a in p.polarizability)
+    rng = np.random.default_rng(2)
+    for theta in (0.0, 0.2, 0.6):
+        trap = Trap(ellipticity=theta)
+        e0 = sym_noise.effective_field_amplitude(p, trap)
+        rotor = rg.RigidRotor(
+            (p.moment_of_inertia_perp,) * 2 + (p.moment_of_inertia_axial,),
+            (a_x, a_x, a_z),
+            e0,
+            theta,
+        )
+        for _ in range(4):
+            q = rg.normalize_quaternion(rng.normal(size=4))
+            R = rg.rotation_matrix(q)
+            D = rigid_shot_noise_diffusion(rotor, trap.wavelength, R, frame="lab")
+            D_sym = sym_noise.shot_noise_diffusion(p, trap, R[:, 2])
+            assert np.max(np.abs(D - D_sym)) < 1e-12 * np.max(np.abs(D_sym))
+        rate = rigid_shot_noise_heating_rate(rotor, trap.wavelength)
+        assert math.isclose(rate, sym_noise.shot_noise_heating_rate(p, trap), rel_tol=1e-12)
+    assert symmetric_top_damping(3.0, 1.0) == (3.0, 3.0, 1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# noise in the kernel
+# --------------------------------------------------------------------------------------------
+
+
+def _at_rest(rotor, n):
+    q = np.tile(rg.quaternion_from_matrix(rg.equilibrium_rotations(rotor)[0]), (n, 1))
+    return q, np.zeros((n, 3))
+
+
+def test_gas_reaches_equipartition_per_axis(example):
+    """Gas only, Gamma = (2, 3, 5)e4 /s per body axis, from rest: after 8/Gamma_min each axis
+    holds <pi_i^2 / I_i> = k_B T_gas, and <eps> is the canonical mean, within 4 standard errors."""
+    N, T = 1024, 300.0
+    nz = RigidNoise(gas_damping=(2e4, 3e4, 5e4), gas_temperature=T)
+    q0, pi0 = _at_rest(example, N)
+    times = np.linspace(0.0, 4e-4, 3)
+    q, pi = integrate_rigid_fast(
+        example, None, q0, pi0, times, noise=nz, rng_state=noise_rng_states(11, range(N))
+    )
+    x = pi[:, -1] ** 2 / (example.inertia * sc.k * T)
+    se = x.std(axis=0, ddof=1) / math.sqrt(N)
+    assert np.all(np.abs(x.mean(axis=0) - 1.0) < 4 * se), (x.mean(axis=0), se)
+    eps = rg.energy(example, q[:, -1], pi[:, -1])
+    canon = (rg.canonical_mean_potential(example, T) + 1.5 * sc.k * T) / sc.k
+    assert abs(eps.mean() - canon) < 4 * eps.std(ddof=1) / math.sqrt(N), (eps.mean(), canon)
+
+
+@pytest.mark.parametrize("body", ["example", "tilted"])
+def test_shot_noise_heating_rate(body, example, tilted):
+    """Shot noise only, from rest at equilibrium: <eps>(t) = rate t with the rate of
+    rigid_shot_noise_heating_rate (the displacements stay tiny), within 4 standard errors."""
+    rotor = example if body == "example" else tilted
+    N, lam = 1024, 1550e-9
+    q0, pi0 = _at_rest(rotor, N)
+    times = np.linspace(0.0, 2e-4, 3)
+    q, pi = integrate_rigid_fast(
+        rotor,
+        None,
+        q0,
+        pi0,
+        times,
+        noise=RigidNoise(wavelength=lam),
+        rng_state=noise_rng_states(12, range(N)),
+    )
+    eps = rg.energy(rotor, q[:, -1], pi[:, -1])
+    rate = rigid_shot_noise_heating_rate(rotor, lam)
+    se = eps.std(ddof=1) / math.sqrt(N)
+    assert rate > 0
+    assert abs(eps.mean() - rate * times[-1]) < 4 * se, (eps.mean() / times[-1], rate)
+    assert se < 0.1 * rate * times[-1]  # the test can tell
+
+
+# --------------------------------------------------------------------------------------------
+# reproducibility
+# --------------------------------------------------------------------------------------------
+
+
+def test_chunks_threads_and_continuation_are_bitwise(example):
+    """Gas, shot noise and feedback: results are bitwise the same for any chunking of the
+    ensemble, for 1 or 2 threads, and when a run is continued from its last sample."""
+    N = 70
+    fb = rg.RigidFeedback("xi+eta+zeta", 1e8)
+    nz = RigidNoise(gas_damping=(1e3, 2e3, 3e3), wavelength=1550e-9)
+    q0, pi0 = rg.thermal_states(example, range(N), 5, 300.0)
+    times = np.linspace(0.0, 6e-5, 7)
+
+    def run(idx, t, q, p, workers):
+        return integrate_rigid_fast(
+            example,
+            fb,
+            q,
+            p,
+            t,
+            noise=nz,
+            rng_state=noise_rng_states(9, idx),
+            workers=workers,
+        )
+
+    whole = run(np.arange(N), times, q0, pi0, 2)
+    one = run(np.arange(N), times, q0, pi0, 1)
+    parts = [run(np.arange(a, b), times, q0[a:b], pi0[a:b], 2) for a, b in ((0, 33), (33, N))]
+    for k in range(2):
+        assert np.array_equal(whole[k], one[k])
+        assert np.array_equal(whole[k], np.concatenate([p[k] for p in parts]))
+    rng = noise_rng_states(9, np.arange(N))
+    kw = dict(noise=nz, workers=2)
+    a = integrate_rigid_fast(example, fb, q0, pi0, times[:4], rng_state=rng, **kw)
+    b = integrate_rigid_fast(example, fb, a[0][:, -1], a[1][:, -1], times[3:], rng_state=rng, **kw)
+    # the same steps and random numbers; dt from the sliced times may differ in the last bit
+    assert np.max(np.abs(b[0] - whole[0][:, 3:])) < 1e-12
+    assert np.max(np.abs(b[1] - whole[1][:, 3:])) < 1e-9 * np.max(np.abs(whole[1]))
+
+
+def test_every_kinetic_splitting_runs_and_converges(example):
+    """Each named kinetic splitting is consistent: at 40 steps per period it agrees with DOP853
+    over 50 us to within its order (the default to 1e-9)."""
+    q0, pi0 = rg.thermal_states(example, [1], 3, 300.0)
+    times = np.linspace(0.0, 5e-5, 3)
+    ref = integrate_rigid(example, q0, pi0, times)
+    for name in KINETIC_SPLITTINGS:
+        out = integrate_rigid_fast(example, None, q0, pi0, times, steps_per_period=40, kinetic=name)
+        de, dR = _errors(example, out, ref)
+        assert dR < (1e-9 if name == "casimir-yoshida-4" else 1e-5), (name, de, dR)
