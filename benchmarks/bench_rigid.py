@@ -147,12 +147,26 @@ def main():
     spp = default_steps_per_period(system)
     sdt, _ = choose_step(system.omega, times_speed[1] - times_speed[0], spp)
     de, dR = rigid_accuracy(rotor, fb, q0, pi0, ref)
+    # the dumbbell itself as a RigidRotor through the rigid engine (same omega, same states)
+    sym_rotor = rg.RigidRotor.from_symmetric_top(
+        system.inertia_perp, system.inertia_axial, system.depth, theta, system.feedback_length
+    )
+    sym_fb = rg.RigidFeedback("xi+eta", 1e7)
+    R0 = np.empty((n_speed, 3, 3))
+    for k, n in enumerate(ns0):
+        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        R0[k] = np.stack([a, np.cross(n, a), n], axis=1)
+    sq0 = rg.quaternion_from_matrix(R0)
+    spi0 = np.einsum("kji,kj->ki", R0, Ls0)
+    integrate_rigid_fast(sym_rotor, sym_fb, sq0[:2], spi0[:2], times_speed[:2])
     rows = []
     for nthreads in (1, threads):
         numba.set_num_threads(nthreads)
         ts, _ = timed(lambda: integrate_vector(system, ns0, Ls0, times_speed))
         tr, _ = timed(lambda: integrate_rigid_fast(rotor, fb, qs, ps, times_speed))
-        rows.append((nthreads, ts, tr))
+        tq, _ = timed(lambda: integrate_rigid_fast(sym_rotor, sym_fb, sq0, spi0, times_speed))
+        rows.append((nthreads, ts, tr, tq))
     numba.set_num_threads(threads)
     print(f"\nside by side ({n_speed} trajectories x {T_SPEED * 1e3:g} ms, best of 2):")
     print(
@@ -160,7 +174,9 @@ def main():
         "us/traj-ms | ns/traj-period | ratio (per traj-ms) |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    for nthreads, ts, tr in rows:
+    wsym = max(rg.libration_frequencies(sym_rotor))
+    sym_dt, _ = rigid_step(sym_rotor, sym_fb, times_speed[1] - times_speed[0])
+    for nthreads, ts, tr, tq in rows:
         s_ms = ts / (n_speed * T_SPEED * 1e3)
         r_ms = tr / (n_speed * T_SPEED * 1e3)
         s_per = ts / (n_speed * T_SPEED * system.omega / (2 * math.pi))
@@ -173,6 +189,13 @@ def main():
             f"| asymmetric example (xi+eta+zeta 1e8) | "
             f"{2 * math.pi / (wmax * dt):.0f} | {de:.2g} | {dR:.2g} | {nthreads} | "
             f"{r_ms * 1e6:.0f} | {r_per * 1e9:.0f} | {r_ms / s_ms:.2f} |",
+        )
+        q_ms = tq / (n_speed * T_SPEED * 1e3)
+        q_per = tq / (n_speed * T_SPEED * system.omega / (2 * math.pi))
+        print(
+            f"| the dumbbell as a RigidRotor, rigid engine (xi+eta 1e7) | "
+            f"{2 * math.pi / (wsym * sym_dt):.0f} | - | - | {nthreads} | {q_ms * 1e6:.0f} | "
+            f"{q_per * 1e9:.0f} | {q_ms / s_ms:.2f} |",
             flush=True,
         )
     print(f"(symmetric top dt {sdt:.4g} s, omega {system.omega:.4g} rad/s)")

@@ -84,97 +84,93 @@ class RigidKernelParameters(NamedTuple):
 
 
 @njit(cache=True, fastmath=_FMV, inline="always")
-def _drift_block(Q, P, Qs, Ps, flag, tau, inv_iref, rot_axis, rot_coef):
-    """The drift of length tau for every lane (series path); lanes with a large angle are redone
-    exactly from the saved copies (Qs, Ps)."""
-    W = Q.shape[1]
-    big = False
+def _axis_loop(qw, qi, qj, qk, pi_, pj, pk, cf, fl):
+    """The rotation about body axis k with half-angle b = cf pi_k for every lane (series path);
+    fl[l] keeps the largest b^2 of the lane (>= SERIES_P2: redone exactly)."""
+    for l in range(qw.shape[0]):
+        b = cf * pk[l]
+        b2 = b * b
+        fl[l] = max(fl[l], b2)
+        c, sn = cos_sinc_series(b2)
+        qw[l], qi[l], qj[l], qk[l], pi_[l], pj[l] = rotate_about_axis(
+            qw[l], qi[l], qj[l], qk[l], pi_[l], pj[l], c, sn * b
+        )
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef):
+    """The drift of length tau for every lane (series path) of the state S = (qw, qx, qy, qz, px,
+    py, pz); lanes with a large angle are redone exactly from the saved copies C."""
+    qw, qx, qy, qz, px, py, pz = S
+    cw, cx, cy, cz, cpx, cpy, cpz = C
+    W = qw.shape[0]
     h = 0.5 * tau * inv_iref
     for l in range(W):
-        w = Q[0, l]
-        x = Q[1, l]
-        y = Q[2, l]
-        z = Q[3, l]
-        Qs[0, l] = w
-        Qs[1, l] = x
-        Qs[2, l] = y
-        Qs[3, l] = z
-        px = P[0, l]
-        py = P[1, l]
-        pz = P[2, l]
-        Ps[0, l] = px
-        Ps[1, l] = py
-        Ps[2, l] = pz
-        ux = px * h
-        uy = py * h
-        uz = pz * h
+        w = qw[l]
+        x = qx[l]
+        y = qy[l]
+        z = qz[l]
+        cw[l] = w
+        cx[l] = x
+        cy[l] = y
+        cz[l] = z
+        ux = px[l] * h
+        uy = py[l] * h
+        uz = pz[l] * h
+        cpx[l] = px[l]
+        cpy[l] = py[l]
+        cpz[l] = pz[l]
         p2 = ux * ux + uy * uy + uz * uz
-        f = p2 >= SERIES_P2
-        flag[l] = f
-        big |= f
+        fl[l] = p2
         c, s = cos_sinc_series(p2)
-        Q[0, l], Q[1, l], Q[2, l], Q[3, l] = rotate_about_pi(w, x, y, z, ux, uy, uz, c, s)
+        qw[l], qx[l], qy[l], qz[l] = rotate_about_pi(w, x, y, z, ux, uy, uz, c, s)
     for r in range(rot_axis.shape[0]):
         k = rot_axis[r]
-        i = (k + 1) % 3
-        j = (k + 2) % 3
         cf = rot_coef[r] * tau
+        if k == 0:  # (i, j, k) = (y, z, x)
+            _axis_loop(qw, qy, qz, qx, py, pz, px, cf, fl)
+        elif k == 1:  # (z, x, y)
+            _axis_loop(qw, qz, qx, qy, pz, px, py, cf, fl)
+        else:  # (x, y, z)
+            _axis_loop(qw, qx, qy, qz, px, py, pz, cf, fl)
+    big = 0.0
+    for l in range(W):
+        big = max(big, fl[l])
+    if big >= SERIES_P2:
         for l in range(W):
-            b = cf * P[k, l]
-            b2 = b * b
-            f = b2 >= SERIES_P2
-            flag[l] |= f
-            big |= f
-            c, sn = cos_sinc_series(b2)
-            (
-                Q[0, l],
-                Q[1 + i, l],
-                Q[1 + j, l],
-                Q[1 + k, l],
-                P[i, l],
-                P[j, l],
-            ) = rotate_about_axis(
-                Q[0, l], Q[1 + i, l], Q[1 + j, l], Q[1 + k, l], P[i, l], P[j, l], c, sn * b
-            )
-    if big:
-        for l in range(W):
-            if flag[l]:
-                _drift_lane(Q, P, Qs, Ps, l, tau, inv_iref, rot_axis, rot_coef)
+            if fl[l] >= SERIES_P2:
+                _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef)
 
 
 @njit(cache=True, fastmath=_FMV)
-def _drift_lane(Q, P, Qs, Ps, l, tau, inv_iref, rot_axis, rot_coef):
+def _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef):
     """The drift of one lane from its saved copy, any angle (libm sin/cos where large)."""
+    qw, qx, qy, qz, px, py, pz = S
+    cw, cx, cy, cz, cpx, cpy, cpz = C
     h = 0.5 * tau * inv_iref
-    px = Ps[0, l]
-    py = Ps[1, l]
-    pz = Ps[2, l]
-    ux = px * h
-    uy = py * h
-    uz = pz * h
+    p = [cpx[l], cpy[l], cpz[l]]
+    ux = p[0] * h
+    uy = p[1] * h
+    uz = p[2] * h
     c, s = cos_sinc(ux * ux + uy * uy + uz * uz)
-    Q[0, l], Q[1, l], Q[2, l], Q[3, l] = rotate_about_pi(
-        Qs[0, l], Qs[1, l], Qs[2, l], Qs[3, l], ux, uy, uz, c, s
-    )
-    P[0, l] = px
-    P[1, l] = py
-    P[2, l] = pz
+    w, x, y, z = rotate_about_pi(cw[l], cx[l], cy[l], cz[l], ux, uy, uz, c, s)
+    q = [w, x, y, z]
     for r in range(rot_axis.shape[0]):
         k = rot_axis[r]
         i = (k + 1) % 3
         j = (k + 2) % 3
-        b = rot_coef[r] * tau * P[k, l]
+        b = rot_coef[r] * tau * p[k]
         c, sn = cos_sinc(b * b)
-        (
-            Q[0, l],
-            Q[1 + i, l],
-            Q[1 + j, l],
-            Q[1 + k, l],
-            P[i, l],
-            P[j, l],
-        ) = rotate_about_axis(
-            Q[0, l], Q[1 + i, l], Q[1 + j, l], Q[1 + k, l], P[i, l], P[j, l], c, sn * b
+        q[0], q[1 + i], q[1 + j], q[1 + k], p[i], p[j] = rotate_about_axis(
+            q[0], q[1 + i], q[1 + j], q[1 + k], p[i], p[j], c, sn * b
         )
+    qw[l] = q[0]
+    qx[l] = q[1]
+    qy[l] = q[2]
+    qz[l] = q[3]
+    px[l] = p[0]
+    py[l] = p[1]
+    pz[l] = p[2]
 
 
 # --------------------------------------------------------------------------------------------
@@ -282,11 +278,12 @@ def _shot_columns(al, u0, u1, u2):
 
 
 @njit(cache=True, fastmath=_FMV)  # a call, not inlined: used twice, compiled once
-def _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou, shot, al):
+def _noise_block(S, st, spare, has, use_gas, use_shot, ou, shot, al):
     """Gas (exact OU per body axis) and shot noise (Gaussian kick of pi with covariance
     2 D_shot h, D_shot from the body alpha at the current q) over one (sub)step: their additive
     covariance diag(s_i^2) + sigma^2 D is drawn with a 3 x 3 Cholesky factor (3 normals)."""
-    W = Q.shape[1]
+    qw, qx, qy, qz, px, py, pz = S
+    W = qw.shape[0]
     for l in range(W):
         c11 = 0.0
         c22 = 0.0
@@ -299,7 +296,7 @@ def _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou, shot, al):
             c22 = ou[4] * ou[4]
             c33 = ou[5] * ou[5]
         if use_shot:
-            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(Q[0, l], Q[1, l], Q[2, l], Q[3, l])
+            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(qw[l], qx[l], qy[l], qz[l])
             a = shot[0] * shot[1]
             b = shot[0] * shot[2]
             m00, m10, m20, m01, m11, m21, m02, m12, m22 = _shot_columns(al, u0, u1, u2)
@@ -334,12 +331,12 @@ def _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou, shot, al):
         g2 = normal(st, spare, has, l)
         g3 = normal(st, spare, has, l)
         if use_gas:
-            P[0, l] *= ou[0]
-            P[1, l] *= ou[1]
-            P[2, l] *= ou[2]
-        P[0, l] += l11 * g1
-        P[1, l] += l21 * g1 + l22 * g2
-        P[2, l] += l31 * g1 + l32 * g2 + l33 * g3
+            px[l] *= ou[0]
+            py[l] *= ou[1]
+            pz[l] *= ou[2]
+        px[l] += l11 * g1
+        py[l] += l21 * g1 + l22 * g2
+        pz[l] += l31 * g1 + l32 * g2 + l33 * g3
 
 
 # --------------------------------------------------------------------------------------------
@@ -392,11 +389,25 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
     for blk in prange(nblk):
         i0 = blk * W
         m = min(W, N - i0)
-        Q = np.empty((4, W))
-        P = np.empty((3, W))
-        Qs = np.empty((4, W))
-        Ps = np.empty((3, W))
-        flag = np.zeros(W, dtype=np.bool_)
+        qw = np.empty(W)
+        qx = np.empty(W)
+        qy = np.empty(W)
+        qz = np.empty(W)
+        px = np.empty(W)
+        py = np.empty(W)
+        pz = np.empty(W)
+        S = (qw, qx, qy, qz, px, py, pz)  # the state of the block
+        C = (
+            np.empty(W),
+            np.empty(W),
+            np.empty(W),
+            np.empty(W),
+            np.empty(W),
+            np.empty(W),
+            np.empty(W),
+        )
+        cpx, cpy, cpz = C[4], C[5], C[6]  # saved pi before a kick
+        fl = np.zeros(W)  # per lane: largest b^2 of a drift, or 1 where a kick is redone
         tbx = np.empty(W)
         tby = np.empty(W)
         tbz = np.empty(W)
@@ -407,16 +418,23 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
         has = np.zeros(W, dtype=np.bool_)
         for l in range(W):
             i = i0 + l if l < m else i0
+            qw[l] = q0[i, 0]
+            qx[l] = q0[i, 1]
+            qy[l] = q0[i, 2]
+            qz[l] = q0[i, 3]
+            px[l] = pi0[i, 0]
+            py[l] = pi0[i, 1]
+            pz[l] = pi0[i, 2]
             for c in range(4):
-                Q[c, l] = q0[i, c]
                 st[l, c] = rng[i, c]
-            for c in range(3):
-                P[c, l] = pi0[i, c]
         for l in range(m):
-            for c in range(4):
-                out_q[i0 + l, 0, c] = Q[c, l]
-            for c in range(3):
-                out_pi[i0 + l, 0, c] = P[c, l]
+            out_q[i0 + l, 0, 0] = qw[l]
+            out_q[i0 + l, 0, 1] = qx[l]
+            out_q[i0 + l, 0, 2] = qy[l]
+            out_q[i0 + l, 0, 3] = qz[l]
+            out_pi[i0 + l, 0, 0] = px[l]
+            out_pi[i0 + l, 0, 1] = py[l]
+            out_pi[i0 + l, 0, 2] = pz[l]
         j = 0
         step = 0
         pend = 0.0
@@ -433,7 +451,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                 if merge and j + 1 < nchi:
                     merge = chi_times[j + 1] > t + dt + 1e-6 * dt
                 if noise != 0 and _k == 0:
-                    _noise_block(Q, P, st, spare, has, use_gas, use_shot, ou_half, shot_half, al)
+                    _noise_block(S, st, spare, has, use_gas, use_shot, ou_half, shot_half, al)
                 for sub in range(ns + 1):
                     if sub < ns:
                         tau = (a[sub] + pend) * dt
@@ -444,7 +462,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                         pend = a[ns]
                         break
                     if tau != 0.0:
-                        _drift_block(Q, P, Qs, Ps, flag, tau, inv_iref, rot_axis, rot_coef)
+                        _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef)
                     if sub == ns:
                         break
                     tk = (b[sub] + kpend) * dt if sub == 0 else b[sub] * dt
@@ -455,26 +473,24 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                     if plain:
                         for l in range(W):
                             u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
-                                Q[0, l], Q[1, l], Q[2, l], Q[3, l]
+                                qw[l], qx[l], qy[l], qz[l]
                             )
                             tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
-                            P[0, l] += tx * tk
-                            P[1, l] += ty * tk
-                            P[2, l] += tz * tk
+                            px[l] += tx * tk
+                            py[l] += ty * tk
+                            pz[l] += tz * tk
                         continue
                     wide = False
                     for l in range(W):
-                        u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(
-                            Q[0, l], Q[1, l], Q[2, l], Q[3, l]
-                        )
+                        u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
                         tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
                         cx, cy, cz = _feedback_vector(
                             u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
                         )
-                        px = P[0, l]
-                        py = P[1, l]
-                        pz = P[2, l]
-                        s0 = 1.0 + chir2 * (cx * px + cy * py + cz * pz)
+                        ax = px[l]
+                        ay = py[l]
+                        az = pz[l]
+                        s0 = 1.0 + chir2 * (cx * ax + cy * ay + cz * az)
                         kp = chir2 * (cx * tx + cy * ty + cz * tz)
                         xx = kp * tk
                         e = 1.0 + xx * (
@@ -484,37 +500,36 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                         f = tk * s0 * e
                         f = tk * m_lo if s0 <= m_lo else f
                         f = tk * m_hi if s0 >= m_hi else f
-                        fl = abs(xx) >= 1e-2
+                        need = abs(xx) >= 1e-2
                         if bounded:
                             s1 = s0 + xx * s0 * e
-                            fl |= (s0 <= m_lo and m_lo > 0.0) or s0 >= m_hi
-                            fl |= s1 <= m_lo or s1 >= m_hi
-                        flag[l] = fl
-                        wide |= fl
+                            need |= (s0 <= m_lo and m_lo > 0.0) or s0 >= m_hi
+                            need |= s1 <= m_lo or s1 >= m_hi
+                        fl[l] = 1.0 if need else 0.0
+                        wide |= need
                         tbx[l] = tx
                         tby[l] = ty
                         tbz[l] = tz
                         s0a[l] = s0
                         kap[l] = kp
-                        Ps[0, l] = px
-                        Ps[1, l] = py
-                        Ps[2, l] = pz
-                        P[0, l] = px + tx * f
-                        P[1, l] = py + ty * f
-                        P[2, l] = pz + tz * f
+                        cpx[l] = ax
+                        cpy[l] = ay
+                        cpz[l] = az
+                        px[l] = ax + tx * f
+                        py[l] = ay + ty * f
+                        pz[l] = az + tz * f
                     if wide:
                         for l in range(W):
-                            if flag[l]:
+                            if fl[l] != 0.0:
                                 F = kick_exact(s0a[l], kap[l], tk, m_lo, m_hi)
-                                P[0, l] = Ps[0, l] + tbx[l] * F
-                                P[1, l] = Ps[1, l] + tby[l] * F
-                                P[2, l] = Ps[2, l] + tbz[l] * F
+                                px[l] = cpx[l] + tbx[l] * F
+                                py[l] = cpy[l] + tby[l] * F
+                                pz[l] = cpz[l] + tbz[l] * F
                 step += 1
                 if noise != 0:
                     half = _k == sps - 1
                     _noise_block(
-                        Q,
-                        P,
+                        S,
                         st,
                         spare,
                         has,
@@ -525,20 +540,23 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                         al,
                     )
             for l in range(W):
-                w = Q[0, l]
-                x = Q[1, l]
-                y = Q[2, l]
-                z = Q[3, l]
+                w = qw[l]
+                x = qx[l]
+                y = qy[l]
+                z = qz[l]
                 r = 1.5 - 0.5 * (w * w + x * x + y * y + z * z)
-                Q[0, l] = w * r
-                Q[1, l] = x * r
-                Q[2, l] = y * r
-                Q[3, l] = z * r
+                qw[l] = w * r
+                qx[l] = x * r
+                qy[l] = y * r
+                qz[l] = z * r
             for l in range(m):
-                for c in range(4):
-                    out_q[i0 + l, s, c] = Q[c, l]
-                for c in range(3):
-                    out_pi[i0 + l, s, c] = P[c, l]
+                out_q[i0 + l, s, 0] = qw[l]
+                out_q[i0 + l, s, 1] = qx[l]
+                out_q[i0 + l, s, 2] = qy[l]
+                out_q[i0 + l, s, 3] = qz[l]
+                out_pi[i0 + l, s, 0] = px[l]
+                out_pi[i0 + l, s, 1] = py[l]
+                out_pi[i0 + l, s, 2] = pz[l]
         for l in range(m):
             for c in range(4):
                 rng[i0 + l, c] = st[l, c]
