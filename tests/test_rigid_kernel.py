@@ -237,21 +237,25 @@ def _at_rest(rotor, n):
 
 
 def test_gas_reaches_equipartition_per_axis(example):
-    """Gas only, Gamma = (2, 3, 5)e4 /s per body axis, from rest: after 8/Gamma_min each axis
-    holds <pi_i^2 / I_i> = k_B T_gas, and <eps> is the canonical mean, within 4 standard errors."""
+    """Gas only, Gamma = (2, 3, 5)e4 /s per body axis, from rest: from 8/Gamma_min on, each axis
+    holds <pi_i^2 / I_i> = k_B T_gas and <eps> is the canonical mean, within 4 standard errors
+    (5 samples 0.2 ms apart per trajectory, independent: exp(-2 Gamma_min 0.2 ms) = 3e-4)."""
     N, T = 1024, 300.0
     nz = RigidNoise(gas_damping=(2e4, 3e4, 5e4), gas_temperature=T)
     q0, pi0 = _at_rest(example, N)
-    times = np.linspace(0.0, 4e-4, 3)
+    times = np.linspace(0.0, 1.2e-3, 7)
     q, pi = integrate_rigid_fast(
         example, None, q0, pi0, times, noise=nz, rng_state=noise_rng_states(11, range(N))
     )
-    x = pi[:, -1] ** 2 / (example.inertia * sc.k * T)
-    se = x.std(axis=0, ddof=1) / math.sqrt(N)
+    q, pi = q[:, 2:].reshape(-1, 4), pi[:, 2:].reshape(-1, 3)
+    x = pi**2 / (example.inertia * sc.k * T)
+    se = x.std(axis=0, ddof=1) / math.sqrt(x.shape[0])
     assert np.all(np.abs(x.mean(axis=0) - 1.0) < 4 * se), (x.mean(axis=0), se)
-    eps = rg.energy(example, q[:, -1], pi[:, -1])
+    assert np.all(se < 0.03)  # the test can tell a few per cent
+    eps = rg.energy(example, q, pi)
     canon = (rg.canonical_mean_potential(example, T) + 1.5 * sc.k * T) / sc.k
-    assert abs(eps.mean() - canon) < 4 * eps.std(ddof=1) / math.sqrt(N), (eps.mean(), canon)
+    se_eps = eps.std(ddof=1) / math.sqrt(eps.size)
+    assert abs(eps.mean() - canon) < 4 * se_eps, (eps.mean(), canon, se_eps)
 
 
 @pytest.mark.parametrize("body", ["example", "tilted"])

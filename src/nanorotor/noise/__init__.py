@@ -16,6 +16,7 @@ Conventions
   as ``d<E>/dt = sum_i D_ii / I_i``.
 
 ``gas``: gas damping and diffusion; ``shot_noise``: the photon-recoil torque diffusion;
+``rigid_noise``: both for a general rigid body (per-axis rates, shot noise from the tensor);
 ``numbers``: the tables of docs/noise.md for the paper's particle.
 """
 
@@ -40,6 +41,16 @@ from .gas import (
     sphere_friction_free_molecular,
 )
 from .numbers import paper_numbers
+from .rigid_noise import (
+    RigidNoise,
+    rigid_gas_diffusion,
+    rigid_ou_parameters,
+    rigid_shot_matrix,
+    rigid_shot_noise_diffusion,
+    rigid_shot_noise_heating_rate,
+    shot_noise_constant,
+    symmetric_top_damping,
+)
 from .shot_noise import (
     effective_field_amplitude,
     field_vector,
@@ -79,4 +90,12 @@ __all__ = [
     "shot_noise_phonon_rates",
     "scattering_torque",
     "paper_numbers",
+    "RigidNoise",
+    "symmetric_top_damping",
+    "rigid_gas_diffusion",
+    "rigid_ou_parameters",
+    "shot_noise_constant",
+    "rigid_shot_matrix",
+    "rigid_shot_noise_diffusion",
+    "rigid_shot_noise_heating_rate",
 ]
