@@ -29,6 +29,7 @@ import numpy as np
 from nanorotor.feedback import Feedback
 from nanorotor.integrators.fast import integrate_vector
 from nanorotor.integrators.fast_rigid import (
+    BALANCED,
     DEFAULT_KINETIC,
     KINETIC_SPLITTINGS,
     integrate_rigid_fast,
@@ -102,13 +103,14 @@ def main():
         f"dt {dt:.4g} s ({2 * math.pi / (wmax * dt):.2f} steps/period)"
     )
     print(
-        "| kinetic splitting | axis rotations/drift | worst eps err | worst R err | "
+        "| kinetic splitting | axis rotations per drift (mean) | worst eps err | worst R err | "
         "ns/traj-step (1 thread) | us/traj-ms (1 thread) | us/traj-ms (all threads) |"
     )
     print("|---|---|---|---|---|---|---|")
-    from nanorotor.integrators.fast_rigid import drift_sequence
+    from nanorotor.integrators.compositions import DEFAULT_COMPOSITION
+    from nanorotor.integrators.fast_rigid import drift_plan
 
-    for name in KINETIC_SPLITTINGS:
+    for name in (*KINETIC_SPLITTINGS, BALANCED):
         de, dR = rigid_accuracy(rotor, fb, q0, pi0, ref, kinetic=name)
         numba.set_num_threads(1)
         t1, _ = timed(
@@ -120,7 +122,8 @@ def main():
         )
         per_ms1 = t1 / (n_speed * T_SPEED * 1e3)
         per_msa = ta / (n_speed * T_SPEED * 1e3)
-        nrot = drift_sequence(rotor, name)[1].size
+        lens = drift_plan(rotor, name, DEFAULT_COMPOSITION)[3]
+        nrot = f"{lens[np.array(DEFAULT_COMPOSITION.drift) != 0].sum() / 10:.1f}"
         mark = " (default)" if name == DEFAULT_KINETIC else ""
         print(
             f"| {name}{mark} | {nrot} | {de:.2g} | {dR:.2g} | {per_ms1 / steps_per_ms * 1e9:.0f} | "

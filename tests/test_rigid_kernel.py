@@ -12,9 +12,12 @@ import pytest
 from scipy import constants as sc
 
 from nanorotor import noise as sym_noise
+from nanorotor.integrators.compositions import COMPOSITIONS, DEFAULT_COMPOSITION
 from nanorotor.integrators.fast import integrate_vector
 from nanorotor.integrators.fast_rigid import (
+    BALANCED,
     KINETIC_SPLITTINGS,
+    drift_plan,
     drift_sequence,
     integrate_rigid_fast,
 )
@@ -101,6 +104,27 @@ def test_drift_sequence_is_exact_for_a_symmetric_top():
     assert np.isclose(cf[0], 0.25 * (1 / 1.0e-31 - 1 / 0.8e-31))
 
 
+def test_balanced_plan_cancels_the_cubes():
+    """casimir-balanced (the default): Strang in each drift of blanes-moan-6, a triple jump in its
+    two largest drifts, and the sum of the cubes of all Strang pieces of a step is zero; a
+    composition with merged drifts falls back to casimir-yoshida-4 in every drift."""
+    rotor = rg.RigidRotor(**EXAMPLE)
+    a = np.array(DEFAULT_COMPOSITION.drift)
+    _, axes, cf, lens = drift_plan(rotor, BALANCED, DEFAULT_COMPOSITION)
+    big = np.abs(a) == np.max(np.abs(a))
+    assert np.all(lens[big] == 7) and np.all(lens[~big] == 3) and np.all(axes[:, 1] == 2)
+    unit = cf[~big][0, 1]  # the inner axis's coefficient of a single Strang piece (weight 1)
+    cubes = 0.0
+    for i in range(a.size):
+        pieces = cf[i, 1 : lens[i] : 2] / unit  # inner-axis entries: the Strang piece weights
+        assert np.isclose(pieces.sum(), 1.0)
+        cubes += a[i] ** 3 * np.sum(pieces**3)
+    assert abs(cubes) < 1e-14 * np.sum(np.abs(a) ** 3)
+    merged = COMPOSITIONS["kahan-li-6"]
+    _, axes2, _, lens2 = drift_plan(rotor, BALANCED, merged)
+    assert np.all(lens2 == 7)
+
+
 # --------------------------------------------------------------------------------------------
 # against the reference route
 # --------------------------------------------------------------------------------------------
@@ -120,7 +144,7 @@ CASES = [
 
 @pytest.mark.parametrize("signal,chi,schedule,body", CASES)
 def test_default_method_matches_reference(signal, chi, schedule, body, example, tilted):
-    """Default method (blanes-moan-6, default kinetic splitting and step rule) vs DOP853 over
+    """Default method (blanes-moan-6, casimir-balanced drift, default step rule) vs DOP853 over
     0.5 ms: energy within 1e-6 relative at every sample, rotation-matrix entries within 1e-6."""
     rotor = example if body == "example" else tilted
     fb = rg.RigidFeedback(signal, chi, schedule)
@@ -330,7 +354,8 @@ def test_every_kinetic_splitting_runs_and_converges(example):
     q0, pi0 = rg.thermal_states(example, [1], 3, 300.0)
     times = np.linspace(0.0, 5e-5, 3)
     ref = integrate_rigid(example, q0, pi0, times)
-    for name in KINETIC_SPLITTINGS:
+    for name in (*KINETIC_SPLITTINGS, BALANCED):
         out = integrate_rigid_fast(example, None, q0, pi0, times, steps_per_period=40, kinetic=name)
         de, dR = _errors(example, out, ref)
-        assert dR < (1e-9 if name == "casimir-yoshida-4" else 1e-5), (name, de, dR)
+        fourth = name in ("casimir-yoshida-4", BALANCED)
+        assert dR < (1e-9 if fourth else 1e-5), (name, de, dR)

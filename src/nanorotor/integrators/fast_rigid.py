@@ -7,7 +7,8 @@
 Same composition table (nanorotor.integrators.compositions, default blanes-moan-6) and step rule
 (.step_rule: steps per period from the feedback depth) as the symmetric top, with the period of
 the fastest small-angle libration. The drift (free rigid body) is split as in .rigid_flows; the
-named kinetic splittings are :data:`KINETIC_SPLITTINGS` (measured in docs/integrator.md).
+named kinetic splittings are :data:`KINETIC_SPLITTINGS` and :data:`BALANCED`, the default
+(:func:`drift_plan`; measured in docs/integrator.md).
 """
 
 from __future__ import annotations
@@ -37,6 +38,8 @@ __all__ = [
     "rigid_step",
     "rigid_feedback_depth",
     "drift_sequence",
+    "drift_plan",
+    "BALANCED",
 ]
 
 _CBRT2 = 2.0 ** (1.0 / 3.0)
@@ -53,23 +56,31 @@ KINETIC_SPLITTINGS: dict[str, tuple[bool, tuple[float, ...]]] = {
     # Dullweber, Leimkuhler & McLachlan (1997): X(1/2) Y(1/2) Z(1) Y(1/2) X(1/2), no Casimir part
     "dlm": (False, (1.0,)),
 }
-DEFAULT_KINETIC = "casimir-yoshida-4"
+#: Strang in every drift, the composition's largest drifts a triple jump that cancels the sum of
+#: the cubes of all the step's pieces (FSAL compositions; otherwise casimir-yoshida-4)
+BALANCED = "casimir-balanced"
+DEFAULT_KINETIC = BALANCED
 
 
 def drift_sequence(
-    rotor: RigidRotor, kinetic: str | None = None
+    rotor: RigidRotor, kinetic: str | None = None, *, weights: tuple[float, ...] | None = None
 ) -> tuple[float, np.ndarray, np.ndarray]:
-    """(1/I_r, axes, half-angle coefficients) of the drift's splitting: the Casimir rotation
-    |pi|^2/(2 I_r) (1/I_r = 0 without it) and the axis rotations, each b = coef pi_axis tau.
+    """(1/I_r, axes, half-angle coefficients) of one drift's splitting (the same in every
+    drift; None and casimir-balanced give casimir-yoshida-4's, see :func:`drift_plan`): the
+    Casimir rotation |pi|^2/(2 I_r) (1/I_r = 0 without it) and the axis rotations, each
+    b = coef pi_axis tau.
 
     The reference axis r is the one with the middle 1/I (the remainder coefficients c_k =
     1/I_k - 1/I_r are then smallest and of opposite sign); for two equal moments it is one of
     the pair, so one axis rotation is left and the drift is exact. The outer axis (half weights)
     is the one with the smaller |c|."""
-    name = DEFAULT_KINETIC if kinetic is None else kinetic
+    name = "casimir-yoshida-4" if kinetic in (None, BALANCED) else kinetic
     if name not in KINETIC_SPLITTINGS:
-        raise ValueError(f"kinetic must be one of {', '.join(KINETIC_SPLITTINGS)}; got {name!r}")
-    casimir, weights = KINETIC_SPLITTINGS[name]
+        raise ValueError(
+            f"kinetic must be one of {', '.join(KINETIC_SPLITTINGS)}, {BALANCED}; got {kinetic!r}"
+        )
+    casimir, named = KINETIC_SPLITTINGS[name]
+    weights = named if weights is None else weights
     inv = 1.0 / rotor.inertia
     if casimir:
         order = np.argsort(inv, kind="stable")
@@ -98,6 +109,57 @@ def drift_sequence(
     ws = [0.5, 0.5, 1.0, 0.5, 0.5]
     cf = [0.5 * w * inv[k] for k, w in zip(axes, ws, strict=True)]
     return 0.0, np.array(axes, dtype=np.int64), np.array(cf)
+
+
+def _triple_jump(r: float) -> tuple[float, float, float]:
+    """(w1, w2, w1), 2 w1 + w2 = 1, with 2 w1^3 + w2^3 = r (Yoshida's for r = 0)."""
+    roots = np.roots([-6.0, 12.0, -6.0, 1.0 - r])
+    real = roots[np.abs(roots.imag) < 1e-9].real
+    w1 = float(real[np.argmin(np.abs(real - 1.0 / (2.0 - _CBRT2)))])
+    return (w1, 1.0 - 2.0 * w1, w1)
+
+
+def drift_plan(
+    rotor: RigidRotor, kinetic: str | None, method: Composition
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """(1/I_r, axes (drifts, K), coefficients (drifts, K), lengths (drifts,)): the axis
+    rotations of each drift of the composition (row i: drift weight method.drift[i]).
+
+    Named splittings use the same sequence in every drift. ``casimir-balanced``: one Strang step
+    A(1/2) B(1) A(1/2) of the remainder in each drift, except the drifts of largest |weight|,
+    which get a triple jump (w1, w2, w1) chosen so that the sum of the cubes of all Strang pieces
+    of a step vanishes: the O(h^3) error of the remainder splitting (tau^3 E3 per piece, added
+    up at leading order) then cancels over the step, and the method stays symmetric (O(h^5)
+    next), at fewer rotations than a triple jump in every drift. Needs an FSAL composition (no
+    merged drifts); otherwise casimir-yoshida-4 is used."""
+    a = np.array(method.drift)
+    name = DEFAULT_KINETIC if kinetic is None else kinetic
+    rows: list[tuple[np.ndarray, np.ndarray]] = []
+    if name == BALANCED and method.fsal:
+        inv_r, axes, cf = drift_sequence(rotor, "casimir-strang")
+        big = np.abs(a) >= np.max(np.abs(a)) * (1.0 - 1e-12)
+        small3 = float(np.sum(a[~big] ** 3))
+        r = -small3 / float(np.sum(a[big] ** 3))
+        tj = _triple_jump(r)
+        for i in range(a.size):
+            if big[i]:
+                rows.append(drift_sequence(rotor, "casimir-strang", weights=tj)[1:])
+            else:
+                rows.append((axes, cf))
+    else:
+        if name == BALANCED:
+            name = "casimir-yoshida-4"
+        inv_r, axes, cf = drift_sequence(rotor, name)
+        rows = [(axes, cf)] * a.size
+    K = max(1, max(ax.size for ax, _ in rows))
+    A = np.zeros((a.size, K), dtype=np.int64)
+    C = np.zeros((a.size, K))
+    L = np.zeros(a.size, dtype=np.int64)
+    for i, (ax, c) in enumerate(rows):
+        A[i, : ax.size] = ax
+        C[i, : ax.size] = c
+        L[i] = ax.size
+    return inv_r, A, C, L
 
 
 def rigid_feedback_depth(
@@ -161,7 +223,7 @@ def rigid_kernel_parameters(
     m_lo, m_hi = fb.clip_bounds()
     al = rotor.polarizability_tensor
     wx, wy = rotor.field_weights
-    inv_r, axes, cf = drift_sequence(rotor, kinetic)
+    inv_r, axes, cf, lens = drift_plan(rotor, kinetic, method)
     nz = noise if noise is not None else RigidNoise()
     kT = sc.k * nz.gas_temperature
 
@@ -191,6 +253,7 @@ def rigid_kernel_parameters(
         inv_iref=inv_r,
         rot_axis=axes,
         rot_coef=cf,
+        rot_len=lens,
         m_lo=float(max(0.0, m_lo)),
         m_hi=float(m_hi),
         noise=int(nz.active),

@@ -67,8 +67,9 @@ class RigidKernelParameters(NamedTuple):
     drift: np.ndarray  #: the composition's drift weights
     kick: np.ndarray  #: the composition's kick weights
     inv_iref: float  #: 1/I_r of the Casimir part |pi|^2/(2 I_r) of the drift
-    rot_axis: np.ndarray  #: body axes (int64) of the drift's axis rotations, in order
-    rot_coef: np.ndarray  #: their half-angle rates: b = rot_coef * pi_axis * tau
+    rot_axis: np.ndarray  #: (drifts, K) int64: body axes of each drift's axis rotations, in order
+    rot_coef: np.ndarray  #: (drifts, K): their half-angle rates, b = rot_coef * pi_axis * tau
+    rot_len: np.ndarray  #: (drifts,) int64: how many of the K entries each drift uses
     m_lo: float  #: lower bound of the modulation
     m_hi: float  #: upper bound of the modulation
     noise: int  #: 1 if gas or shot noise is on
@@ -98,7 +99,7 @@ def _axis_loop(qw, qi, qj, qk, pi_, pj, pk, cf, fl):
 
 
 @njit(cache=True, fastmath=_FMV, inline="always")
-def _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef):
+def _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef, nrot):
     """The drift of length tau for every lane (series path) of the state S = (qw, qx, qy, qz, px,
     py, pz); lanes with a large angle are redone exactly from the saved copies C."""
     qw, qx, qy, qz, px, py, pz = S
@@ -124,7 +125,7 @@ def _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef):
         fl[l] = p2
         c, s = cos_sinc_series(p2)
         qw[l], qx[l], qy[l], qz[l] = rotate_about_pi(w, x, y, z, ux, uy, uz, c, s)
-    for r in range(rot_axis.shape[0]):
+    for r in range(nrot):
         k = rot_axis[r]
         cf = rot_coef[r] * tau
         if k == 0:  # (i, j, k) = (y, z, x)
@@ -139,11 +140,11 @@ def _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef):
     if big >= SERIES_P2:
         for l in range(W):
             if fl[l] >= SERIES_P2:
-                _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef)
+                _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef, nrot)
 
 
 @njit(cache=True, fastmath=_FMV)
-def _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef):
+def _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef, nrot):
     """The drift of one lane from its saved copy, any angle (libm sin/cos where large)."""
     qw, qx, qy, qz, px, py, pz = S
     cw, cx, cy, cz, cpx, cpy, cpz = C
@@ -155,7 +156,7 @@ def _drift_lane(S, C, l, tau, inv_iref, rot_axis, rot_coef):
     c, s = cos_sinc(ux * ux + uy * uy + uz * uz)
     w, x, y, z = rotate_about_pi(cw[l], cx[l], cy[l], cz[l], ux, uy, uz, c, s)
     q = [w, x, y, z]
-    for r in range(rot_axis.shape[0]):
+    for r in range(nrot):
         k = rot_axis[r]
         i = (k + 1) % 3
         j = (k + 2) % 3
@@ -369,6 +370,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
     inv_iref = p.inv_iref
     rot_axis = p.rot_axis
     rot_coef = p.rot_coef
+    rot_len = p.rot_len
     m_lo = p.m_lo
     m_hi = p.m_hi
     noise = p.noise
@@ -462,7 +464,16 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                         pend = a[ns]
                         break
                     if tau != 0.0:
-                        _drift_block(S, C, fl, tau, inv_iref, rot_axis, rot_coef)
+                        _drift_block(
+                            S,
+                            C,
+                            fl,
+                            tau,
+                            inv_iref,
+                            rot_axis[sub],
+                            rot_coef[sub],
+                            rot_len[sub],
+                        )
                     if sub == ns:
                         break
                     tk = (b[sub] + kpend) * dt if sub == 0 else b[sub] * dt
