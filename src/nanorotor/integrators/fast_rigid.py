@@ -8,7 +8,10 @@ Same composition table (nanorotor.integrators.compositions, default blanes-moan-
 (.step_rule: steps per period from the feedback depth) as the symmetric top, with the period of
 the fastest small-angle libration. The drift (free rigid body) is split as in .rigid_flows; the
 named kinetic splittings are :data:`KINETIC_SPLITTINGS` and :data:`BALANCED`, the default
-(:func:`drift_plan`; measured in docs/integrator.md).
+(:func:`drift_plan`; measured in docs/integrator.md). As in the symmetric top's kernel, chi(t) is
+evaluated at the start of each step (a breakpoint within 1e-6 dt after a step start counts as at
+it). Not supported here (the symmetric top has them): detection noise, feedback delay, detector
+signals.
 """
 
 from __future__ import annotations
@@ -192,7 +195,9 @@ def rigid_step(
     libration from the feedback depth (step_rule.steps_per_period_for) unless given."""
     w = max(libration_modes(rotor)[0])
     if not w > 0:
-        raise ValueError("the rotor has no confined libration (E0 = 0?): give steps_per_period")
+        raise ValueError(
+            "the rotor has no confined libration (E0 = 0?): the step rule needs a libration period"
+        )
     spp = steps_per_period or steps_per_period_for(
         rigid_feedback_depth(rotor, feedback, temperature)
     )
