@@ -665,7 +665,7 @@ def test_paper_laser_libration_frequency_spheroid_vs_cluster():
     converged two-sphere cluster 2.00e6 rad/s; the paper quotes 2.19e6."""
     trap = trap_mod.Trap(wavelength=1550e-9, power=0.5, numerical_aperture=0.45)
     e0 = trap.field_amplitude
-    old = Dumbbell(R_PAPER, RHO_PAPER, N_SILICA)
+    old = Dumbbell(R_PAPER, RHO_PAPER, N_SILICA, "spheroid")
     w_old = trap_mod.libration_frequency(
         trap.depth(old.polarizability_anisotropy, old.moment_of_inertia_perp),
         old.moment_of_inertia_perp,
