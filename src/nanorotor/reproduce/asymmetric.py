@@ -137,8 +137,7 @@ def run(out: Path, trajectories: int = 100, seed: int = 1, workers=None, progres
                 f"(a) {temp:g} K: libration about lab {axis}, PSD peak of {k}",
                 got,
                 unit="rad/s",
-                paper=float(expect[k]),
-                note=f"paper column: the small-angle frequency; {got / expect[k] - 1:+.2%}",
+                note=f"small-angle frequency {expect[k]:.4g} rad/s; {got / expect[k] - 1:+.2%}",
             )
     for signal, ds in cooling.items():
         me = ds["mode_energy"].values
