@@ -15,18 +15,29 @@ from .variables import SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES, VARIABLE_ATTRS
 __all__ = ["observables", "VARIABLE_ATTRS"]  # VARIABLE_ATTRS: see nanorotor.variables
 
 
+def axis_observables(n: np.ndarray, names) -> dict[str, np.ndarray]:
+    """The variables of the axis n (N, S, 3) alone, those of ``names``: alpha, beta (its polar
+    angles), p_y = n_x n_y, p_z = n_x n_z, tip_y = n_y, tip_z = n_z."""
+    out: dict[str, np.ndarray] = {}
+    pairs = (
+        (("alpha", "beta"), angles_from_axis),
+        (("p_y", "p_z"), dipole_components),
+        (("tip_y", "tip_z"), tip_coordinates),
+    )
+    for keys, formula in pairs:
+        if set(keys) & set(names):
+            for key, value in zip(keys, formula(n), strict=True):
+                if key in names:
+                    out[key] = value
+    return out
+
+
 def observables(
     n: np.ndarray, L: np.ndarray, system: System, times: np.ndarray, variables=None
 ) -> dict[str, np.ndarray]:
     """Per-sample observables of (n, L) samples (N, S, 3) at ``times`` (S,)."""
     names = set(variables) if variables is not None else set(SYMMETRIC_TOP_VARIABLES)
-    out: dict[str, np.ndarray] = {}
-    if names & {"alpha", "beta"}:
-        a, b = angles_from_axis(n)
-        if "alpha" in names:
-            out["alpha"] = a
-        if "beta" in names:
-            out["beta"] = b
+    out = axis_observables(n, names)
     fb = system.feedback
     energy, clips = energy_and_clips(
         n,
@@ -39,18 +50,6 @@ def observables(
     )
     if "energy" in names:
         out["energy"] = energy
-    if names & {"p_y", "p_z"}:
-        py, pz = dipole_components(n)
-        if "p_y" in names:
-            out["p_y"] = py
-        if "p_z" in names:
-            out["p_z"] = pz
-    if names & {"tip_y", "tip_z"}:
-        ty, tz = tip_coordinates(n)
-        if "tip_y" in names:
-            out["tip_y"] = ty
-        if "tip_z" in names:
-            out["tip_z"] = tz
     out["omega3"] = np.sum(L[:, 0] * n[:, 0], axis=-1) / system.inertia_axial
     out["clip_count"] = clips
     return out
@@ -73,27 +72,9 @@ def rigid_observables(
     rotor, fb = system.rotor, system.feedback
     R = rigid.rotation_matrix(q)
     n, _ = rigid.axes(rotor, R)
-    out: dict[str, np.ndarray] = {}
-    if names & {"alpha", "beta"}:
-        a, b = angles_from_axis(n)
-        if "alpha" in names:
-            out["alpha"] = a
-        if "beta" in names:
-            out["beta"] = b
+    out = axis_observables(n, names)
     if "energy" in names:
         out["energy"] = rigid.energy(rotor, q, pi)
-    if names & {"p_y", "p_z"}:
-        py, pz = dipole_components(n)
-        if "p_y" in names:
-            out["p_y"] = py
-        if "p_z" in names:
-            out["p_z"] = pz
-    if names & {"tip_y", "tip_z"}:
-        ty, tz = tip_coordinates(n)
-        if "tip_y" in names:
-            out["tip_y"] = ty
-        if "tip_z" in names:
-            out["tip_z"] = tz
     if "quaternion" in names:
         out["quaternion"] = np.ascontiguousarray(q)
     if "mode_energy" in names:
