@@ -212,6 +212,29 @@ def _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y):
     )
 
 
+@njit(cache=True)
+def _torque_coefficients(al, w2x, w2y):
+    """(2 w_x d_x, 2 w_y d_x, 2 w_x d_y, 2 w_y d_y, 2 w_x d_z, 2 w_y d_z) of
+    :func:`_body_torque_diag`, d = (a_yy - a_zz, a_zz - a_xx, a_xx - a_yy)."""
+    dx = al[3] - al[5]
+    dy = al[5] - al[0]
+    dz = al[0] - al[3]
+    return (w2x * dx, w2y * dx, w2x * dy, w2y * dy, w2x * dz, w2y * dz)
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _body_torque_diag(u0, u1, u2, v0, v1, v2, dc):
+    """tau_b of :func:`_body_torque` for a diagonal body alpha: (alpha u) x u = ((a_y - a_z) u_y
+    u_z, (a_z - a_x) u_z u_x, (a_x - a_y) u_x u_y), so tau_b,k = d_k (2 w_x u_i u_j + 2 w_y v_i
+    v_j) with (i, j, k) cyclic; dc = (2 w_x d_x, 2 w_y d_x, 2 w_x d_y, 2 w_y d_y, 2 w_x d_z,
+    2 w_y d_z) (:func:`_torque_coefficients`)."""
+    return (
+        dc[0] * (u1 * u2) + dc[1] * (v1 * v2),
+        dc[2] * (u2 * u0) + dc[3] * (v2 * v0),
+        dc[4] * (u0 * u1) + dc[5] * (v0 * v1),
+    )
+
+
 @njit(cache=True, fastmath=_FMV, inline="always")
 def _feedback_vector(u0, u1, u2, v0, v1, v2, r0, r1, r2, e1, e2, wt, inv_i):
     """c0 (body) with q q' = c0 . pi (Eq. R6): c0 = I^-1 R^T (n x g_n + m x g_m)."""
@@ -238,6 +261,29 @@ def _feedback_vector(u0, u1, u2, v0, v1, v2, r0, r1, r2, e1, e2, wt, inv_i):
         inv_i[1] * (hx * u1 + hy * v1 + hz * r1),
         inv_i[2] * (hx * u2 + hy * v2 + hz * r2),
     )
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _feedback_kick(u, v, r, tx, ty, tz, ax, ay, az, e1, e2, wt, inv_i, chir2, tk, m_lo, m_hi, bnd):
+    """The series kick of one lane with feedback: (F, need, s0, kappa), pi -> pi + tau_b F
+    (F = tk s0 (1 + x/2 + ...), x = kappa tk, clipped where s0 is outside the bounds); need:
+    the lane is redone by kick_exact (|x| >= 1e-2, or a bound is touched when bnd)."""
+    cx, cy, cz = _feedback_vector(
+        u[0], u[1], u[2], v[0], v[1], v[2], r[0], r[1], r[2], e1, e2, wt, inv_i
+    )
+    s0 = 1.0 + chir2 * (cx * ax + cy * ay + cz * az)
+    kp = chir2 * (cx * tx + cy * ty + cz * tz)
+    xx = kp * tk
+    e = 1.0 + xx * (0.5 + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0))))
+    f = tk * s0 * e
+    f = tk * m_lo if s0 <= m_lo else f
+    f = tk * m_hi if s0 >= m_hi else f
+    need = abs(xx) >= 1e-2
+    if bnd:
+        s1 = s0 + xx * s0 * e
+        need |= (s0 <= m_lo and m_lo > 0.0) or s0 >= m_hi
+        need |= s1 <= m_lo or s1 >= m_hi
+    return f, need, s0, kp
 
 
 # --------------------------------------------------------------------------------------------
@@ -350,13 +396,17 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
     """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
     initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
     p: :class:`RigidKernelParameters`."""
-    inv_i = p.inv_i
-    al = p.alpha
+    # parameters as tuples of scalars (loop invariants: no reloads inside the lane loops)
+    inv_i = (p.inv_i[0], p.inv_i[1], p.inv_i[2])
+    aa = p.alpha
+    al = (aa[0], aa[1], aa[2], aa[3], aa[4], aa[5])
     w2x = p.w2x
     w2y = p.w2y
-    e1 = p.e1
-    e2 = p.e2
-    wt = p.weights
+    e1 = (p.e1[0], p.e1[1], p.e1[2])
+    e2 = (p.e2[0], p.e2[1], p.e2[2])
+    wt = (p.weights[0], p.weights[1], p.weights[2], p.weights[3], p.weights[4])
+    diag = aa[1] == 0.0 and aa[2] == 0.0 and aa[4] == 0.0  # alpha diagonal in the body frame
+    dc = _torque_coefficients(aa, w2x, w2y)
     has_signal = p.has_signal
     r2 = p.r2
     chi_times = p.chi_times
@@ -482,53 +532,106 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                         kpend = b[sub]
                         continue
                     if plain:
-                        for l in range(W):
-                            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
-                                qw[l], qx[l], qy[l], qz[l]
-                            )
-                            tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
-                            px[l] += tx * tk
-                            py[l] += ty * tk
-                            pz[l] += tz * tk
+                        if diag:
+                            for l in range(W):
+                                u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
+                                    qw[l], qx[l], qy[l], qz[l]
+                                )
+                                tx, ty, tz = _body_torque_diag(u0, u1, u2, v0, v1, v2, dc)
+                                px[l] += tx * tk
+                                py[l] += ty * tk
+                                pz[l] += tz * tk
+                        else:
+                            for l in range(W):
+                                u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
+                                    qw[l], qx[l], qy[l], qz[l]
+                                )
+                                tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
+                                px[l] += tx * tk
+                                py[l] += ty * tk
+                                pz[l] += tz * tk
                         continue
                     wide = False
-                    for l in range(W):
-                        u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
-                        tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
-                        cx, cy, cz = _feedback_vector(
-                            u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
-                        )
-                        ax = px[l]
-                        ay = py[l]
-                        az = pz[l]
-                        s0 = 1.0 + chir2 * (cx * ax + cy * ay + cz * az)
-                        kp = chir2 * (cx * tx + cy * ty + cz * tz)
-                        xx = kp * tk
-                        e = 1.0 + xx * (
-                            0.5
-                            + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0)))
-                        )
-                        f = tk * s0 * e
-                        f = tk * m_lo if s0 <= m_lo else f
-                        f = tk * m_hi if s0 >= m_hi else f
-                        need = abs(xx) >= 1e-2
-                        if bounded:
-                            s1 = s0 + xx * s0 * e
-                            need |= (s0 <= m_lo and m_lo > 0.0) or s0 >= m_hi
-                            need |= s1 <= m_lo or s1 >= m_hi
-                        fl[l] = 1.0 if need else 0.0
-                        wide |= need
-                        tbx[l] = tx
-                        tby[l] = ty
-                        tbz[l] = tz
-                        s0a[l] = s0
-                        kap[l] = kp
-                        cpx[l] = ax
-                        cpy[l] = ay
-                        cpz[l] = az
-                        px[l] = ax + tx * f
-                        py[l] = ay + ty * f
-                        pz[l] = az + tz * f
+                    if diag:
+                        for l in range(W):
+                            u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
+                            tx, ty, tz = _body_torque_diag(u0, u1, u2, v0, v1, v2, dc)
+                            ax = px[l]
+                            ay = py[l]
+                            az = pz[l]
+                            f, need, s0, kp = _feedback_kick(
+                                (u0, u1, u2),
+                                (v0, v1, v2),
+                                (r0, r1, r2_),
+                                tx,
+                                ty,
+                                tz,
+                                ax,
+                                ay,
+                                az,
+                                e1,
+                                e2,
+                                wt,
+                                inv_i,
+                                chir2,
+                                tk,
+                                m_lo,
+                                m_hi,
+                                bounded,
+                            )
+                            fl[l] = 1.0 if need else 0.0
+                            wide |= need
+                            tbx[l] = tx
+                            tby[l] = ty
+                            tbz[l] = tz
+                            s0a[l] = s0
+                            kap[l] = kp
+                            cpx[l] = ax
+                            cpy[l] = ay
+                            cpz[l] = az
+                            px[l] = ax + tx * f
+                            py[l] = ay + ty * f
+                            pz[l] = az + tz * f
+                    else:
+                        for l in range(W):
+                            u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
+                            tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
+                            ax = px[l]
+                            ay = py[l]
+                            az = pz[l]
+                            f, need, s0, kp = _feedback_kick(
+                                (u0, u1, u2),
+                                (v0, v1, v2),
+                                (r0, r1, r2_),
+                                tx,
+                                ty,
+                                tz,
+                                ax,
+                                ay,
+                                az,
+                                e1,
+                                e2,
+                                wt,
+                                inv_i,
+                                chir2,
+                                tk,
+                                m_lo,
+                                m_hi,
+                                bounded,
+                            )
+                            fl[l] = 1.0 if need else 0.0
+                            wide |= need
+                            tbx[l] = tx
+                            tby[l] = ty
+                            tbz[l] = tz
+                            s0a[l] = s0
+                            kap[l] = kp
+                            cpx[l] = ax
+                            cpy[l] = ay
+                            cpz[l] = az
+                            px[l] = ax + tx * f
+                            py[l] = ay + ty * f
+                            pz[l] = az + tz * f
                     if wide:
                         for l in range(W):
                             if fl[l] != 0.0:
