@@ -236,6 +236,29 @@ BAD = [
         ["initial", "quaternion and body_angular_velocity"],
     ),
     (
+        {
+            "particle": {"shape": "ellipsoid", "semi_axes": ["150 nm", "90 nm", "60 nm"]},
+            "environment": {"pressure": "760 Torr"},
+        },
+        ["environment.pressure = 101325 Pa", "free-molecular", "rotational_damping"],
+    ),
+    (
+        {"particle": {"shape": "ellipsoid", "semi_axes": ["90 nm", "90 nm", "90 nm"]}},
+        ["isotropic polarizability", "no torque"],
+    ),
+    (
+        {"particle": {"shape": "cluster", "spheres": [{"center": [0, 0, 0], "radius": "90 nm"}]}},
+        ["isotropic polarizability"],
+    ),
+    (
+        {"particle": {**TABLE_BODY, "polarizability": [3e-32, 3e-32, 3e-32]}},
+        ["isotropic polarizability"],
+    ),
+    (
+        {"particle": TABLE_BODY, "environment": {"pressure": "1e-3 Torr"}},
+        ["no gas model", "environment.rotational_damping"],
+    ),
+    (
         {"particle": TABLE_BODY, "feedback": {"signal": "py", "delay": "1 us"}},
         ["feedback.delay", "ideal, instantaneous detector"],
     ),

@@ -203,6 +203,22 @@ class ParticleConfig(_Section):
         )
 
 
+def _isotropic(p: ParticleConfig) -> bool:
+    """Whether a general body's polarizability is isotropic (by its inputs, before any solve):
+    one sphere, equal semi-axes, or a tensor with three equal eigenvalues."""
+    import numpy as np
+
+    if p.shape == "cluster":
+        return len(p.spheres) == 1
+    if p.shape == "ellipsoid":
+        return max(p.semi_axes) - min(p.semi_axes) <= 1e-12 * max(p.semi_axes)
+    if p.shape == "rigid":
+        a = np.array(p.polarizability, dtype=float)
+        w = np.linalg.eigvalsh(np.diag(a) if a.ndim == 1 else 0.5 * (a + a.T))
+        return float(w[-1] - w[0]) <= 1e-12 * float(np.max(np.abs(w)))
+    return False
+
+
 def _check_polarizability_table(value) -> None:
     """Three principal values or a symmetric 3x3 table (C m^2/V)."""
     import numpy as np
@@ -590,6 +606,30 @@ class Config(_Section):
                 f"{', '.join(unsupported)}: the general-body engine models an ideal, "
                 f"instantaneous detector; shape = {p.shape!r} needs the defaults"
             )
+        if _isotropic(p):
+            raise ValueError(
+                f"particle: this {p.shape} has an isotropic polarizability (a sphere): the light "
+                "exerts no torque, so there is no libration to simulate"
+            )
+        env = self.environment
+        if env.pressure > 0 and env.rotational_damping is None:
+            if p.shape == "rigid":
+                raise ValueError(
+                    "environment.pressure > 0 with shape = 'rigid': a body given by its tensors "
+                    "has no gas model; give environment.rotational_damping = [Gamma_x, Gamma_y, "
+                    "Gamma_z] (1/s) at that pressure"
+                )
+            if p.shape == "ellipsoid":
+                from .bodies import ellipsoid_gas_damping
+
+                t_gas = env.gas_temperature or env.temperature
+                try:
+                    ellipsoid_gas_damping(p.semi_axes, p.density, env.pressure, t_gas, env.gas)
+                except ValueError as exc:
+                    raise ValueError(
+                        f"environment.pressure = {env.pressure:g} Pa: {exc}; or give "
+                        "environment.rotational_damping"
+                    ) from None
         if self.initial is not None and not self.initial.by_quaternion:
             raise ValueError(
                 f"initial: a {p.shape} body's state is given by quaternion and "
