@@ -232,6 +232,22 @@ BAD = [
     ),
     ({"particle": {"shape": "rigid", "mass": 1e-17}}, ["needs moments_of_inertia"]),
     (
+        {"particle": {"shape": "dumbbell"}, "initial": {"quaternion": [1, 0, 0, 0]}},
+        ["initial.quaternion", "singular"],
+    ),
+    (
+        {"particle": {**TABLE_BODY, "polarizability": [[3, 0, 0], [0, 3], [0, 0, 4]]}},
+        ["polarizability must be 3 finite numbers or a finite 3x3 table"],
+    ),
+    (
+        {
+            "particle": TABLE_BODY,
+            "environment": {"pressure": "1e-3 Torr", "rotational_damping": [1, 1, 1]},
+            "run": {"method": "reference"},
+        },
+        ["run.method = 'reference'", "without noise"],
+    ),
+    (
         {"particle": TABLE_BODY, "initial": {"alpha": 0.1, "beta": 1.5}},
         ["initial", "quaternion and body_angular_velocity"],
     ),

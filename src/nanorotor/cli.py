@@ -173,8 +173,9 @@ def derived_quantities(cfg: Config) -> dict[str, Quantity]:
         q = _symmetric_top_quantities(cfg, s)
     else:
         q = _rigid_quantities(cfg, s)
-    q["results file (estimated)"] = (float(_file_sizes(cfg)[0]), "B")
-    q["checkpoints while running (estimated)"] = (float(_file_sizes(cfg)[1]), "B")
+    results, checkpoints = _file_sizes(cfg)
+    q["results file (estimated)"] = (float(results), "B")
+    q["checkpoints while running (estimated)"] = (float(checkpoints), "B")
     return q
 
 

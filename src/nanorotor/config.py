@@ -156,10 +156,10 @@ class ParticleConfig(_Section):
         if missing:
             raise ValueError(f"shape = {self.shape!r} needs {', '.join(missing)}")
         if self.shape == "rigid":
-            _check_polarizability_table(self.polarizability)
             from .rigid_system import RigidParticle
 
-            RigidParticle.from_tensors(  # the moments' checks (positive, triangle inequality)
+            # RigidRotor's checks: moments positive, triangle inequality, a symmetric table
+            RigidParticle.from_tensors(
                 self.mass, self.moments_of_inertia, self.polarizability, self.feedback_length
             )
         if self.shape == "cluster":
@@ -217,29 +217,6 @@ def _isotropic(p: ParticleConfig) -> bool:
         w = np.linalg.eigvalsh(np.diag(a) if a.ndim == 1 else 0.5 * (a + a.T))
         return float(w[-1] - w[0]) <= 1e-12 * float(np.max(np.abs(w)))
     return False
-
-
-def _check_polarizability_table(value) -> None:
-    """Three principal values or a symmetric 3x3 table (C m^2/V)."""
-    import numpy as np
-
-    flat = isinstance(value, list) and all(not isinstance(v, list) for v in value)
-    if flat and len(value) == 3:
-        return
-    rows = value if isinstance(value, list) else []
-    if not flat and len(rows) == 3 and all(isinstance(r, list) and len(r) == 3 for r in rows):
-        a = np.array(rows, dtype=float)
-        asym = float(np.max(np.abs(a - a.T)))
-        if asym > 1e-12 * float(np.max(np.abs(a))):
-            raise ValueError(
-                f"polarizability must be a symmetric 3x3 table, got {rows!r} "
-                f"(largest |alpha_ij - alpha_ji| = {asym:.3g} C m^2/V)"
-            )
-        return
-    raise ValueError(
-        f"polarizability must be three values along body x, y, z or a 3x3 table (C m^2/V), "
-        f"got {value!r}"
-    )
 
 
 class TrapConfig(_Section):
@@ -585,6 +562,15 @@ class Config(_Section):
                     f"engine does not track the spin angle); for the same particle use "
                     f"shape = 'cluster' (a dumbbell) or 'ellipsoid'"
                 )
+            i = self.initial
+            if i is not None and i.by_quaternion:
+                w, x, y, z = i.unit_quaternion()
+                if abs(1.0 - 2.0 * (x * x + y * y)) > 1.0 - 1e-12:  # R_zz = cos(beta) = +-1
+                    raise ValueError(
+                        f"initial.quaternion = {i.quaternion} puts the symmetry axis along lab z "
+                        "(beta = 0 or pi), where the symmetric-top engine's Euler angles are "
+                        "singular; tilt it slightly"
+                    )
             if self.environment.rotational_damping is not None:
                 raise ValueError(
                     f"environment.rotational_damping is for general bodies; a {p.shape}'s gas "
@@ -601,6 +587,13 @@ class Config(_Section):
             )
             if on
         ]
+        if self.run.method == "reference" and (
+            self.environment.pressure > 0 or self.noise.shot_noise
+        ):
+            raise ValueError(
+                "run.method = 'reference' integrates a general body without noise (DOP853): "
+                "with environment.pressure > 0 or noise.shot_noise use run.method = 'fast'"
+            )
         if unsupported:
             raise ValueError(
                 f"{', '.join(unsupported)}: the general-body engine models an ideal, "
@@ -728,13 +721,11 @@ class Config(_Section):
                 offset=axial_offset_force_balance(particle, trap),
             )
             feedback = replace(feedback, detector_form=form)
-        return System(
-            particle,
-            trap,
-            feedback,
-            env.temperature,
-            Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise),
-        )
+        return System(particle, trap, feedback, env.temperature, self._environment())
+
+    def _environment(self) -> Environment:
+        env = self.environment
+        return Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise)
 
     def _rigid_system(self) -> RigidSystem:
         from .models.rigid import RigidFeedback
@@ -752,7 +743,7 @@ class Config(_Section):
                 fb.max_modulation,
             ),
             env.temperature,
-            Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise),
+            self._environment(),
             None if damping is None else tuple(damping),
         )
 

@@ -95,12 +95,8 @@ def euler_states_from_quaternion(count: int, q, body_rates, system: System) -> E
     from .state import angle_rates_from_body
 
     R = rotation_matrix(np.asarray(q, dtype=float))
+    # beta = 0 or pi (singular Euler angles) is refused by the config (Config._shape_fits)
     beta = float(np.arccos(np.clip(R[2, 2], -1.0, 1.0)))
-    if not (1e-9 < beta < np.pi - 1e-9):
-        raise ValueError(
-            "initial.quaternion puts the symmetry axis along lab z (beta = 0 or pi), where the "
-            "Euler angles of the symmetric-top engine are singular; tilt it slightly"
-        )
     alpha = float(np.arctan2(R[1, 2], R[0, 2]))
     gamma = float(np.arctan2(R[2, 1], -R[2, 0]))
     w1, w2, w3 = (float(w) for w in body_rates)
@@ -162,12 +158,7 @@ def integrate_rigid_states(
     q0, pi0 = states
     idx = np.arange(len(q0)) if indices is None else np.atleast_1d(indices)
     noisy = system.environment.active
-    if config.run.method == "reference":
-        if noisy:
-            raise ValueError(
-                "run.method = 'reference' integrates a general body without noise (DOP853); "
-                "with gas or shot noise use run.method = 'fast'"
-            )
+    if config.run.method == "reference":  # noiseless (the config refuses noise here)
         from .integrators.reference_rigid import integrate_rigid
 
         return integrate_rigid(system.rotor, q0, pi0, times, system.feedback)

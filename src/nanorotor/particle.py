@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 from scipy import constants as sc
@@ -232,9 +233,11 @@ class Dumbbell:
         return float((a_par - a_perp).real) if isinstance(a_par, complex) else a_par - a_perp
 
 
+@lru_cache(maxsize=256)
 def _two_sphere_polarizability(radius: float, density: float, index: float) -> tuple[float, float]:
     """(alpha_perp, alpha_par) (C m^2/V) of two equal touching spheres (nanorotor.bodies; the
-    solution is cached on the dimensionless shape, so every radius reuses one solve)."""
+    multipole solution is cached on the dimensionless shape, and this result on the inputs, so
+    the properties that read it often -- System.depth -- do not rebuild the cluster)."""
     from .bodies import dumbbell
 
     a_par, a_perp, _ = dumbbell(radius, density, index).principal_polarizabilities

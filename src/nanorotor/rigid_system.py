@@ -55,9 +55,9 @@ class RigidParticle:
     ) -> RigidParticle:
         """A body given by its tensors: polarizability three values along body x, y, z or a
         symmetric 3x3 table."""
-        a = np.asarray(polarizability, dtype=float)
-        if a.shape == (3,):
-            a = np.diag(a)
+        from .models.rigid import _polarizability_matrix
+
+        a = _polarizability_matrix(polarizability)  # the one check of the table
         return cls(
             float(mass),
             tuple(float(m) for m in moments_of_inertia),
@@ -194,15 +194,12 @@ class RigidSystem:
             )
             return _diagonal_rates(G, p.shape)
         if p.semi_axes is not None:
-            try:
-                from .bodies import ellipsoid_gas_damping
-            except ImportError:
-                ellipsoid_gas_damping = None
-            if ellipsoid_gas_damping is not None:
-                G = ellipsoid_gas_damping(
-                    p.semi_axes, p.density, env.pressure, self.gas_temperature, env.gas
-                )
-                return _diagonal_rates(np.asarray(G), p.shape)
+            from .bodies import ellipsoid_gas_damping
+
+            G = ellipsoid_gas_damping(
+                p.semi_axes, p.density, env.pressure, self.gas_temperature, env.gas
+            )
+            return _diagonal_rates(G, p.shape)
         raise ValueError(
             f"a {p.shape!r} body has no gas model here: give environment.rotational_damping = "
             "[Gamma_x, Gamma_y, Gamma_z] (1/s) at the configured pressure"

@@ -301,7 +301,10 @@ class RigidFeedback:
 
 
 def _polarizability_matrix(value) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):  # a ragged table
+        a = np.full((0,), np.nan)
     if a.shape == (3,):
         a = np.diag(a)
     if a.shape != (3, 3) or not np.all(np.isfinite(a)):

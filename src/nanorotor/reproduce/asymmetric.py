@@ -78,10 +78,10 @@ def signal_series(ds: xr.Dataset, config: Config) -> dict[str, np.ndarray]:
 def signal_psd(series: np.ndarray, interval: float) -> tuple[np.ndarray, np.ndarray]:
     """Ensemble-mean one-sided PSD (1/Hz) of (trajectory, time) series: one Hann segment per
     trajectory (the whole series, mean removed)."""
-    from scipy.signal import welch
+    from ..outputs.psd import psd_frequencies, welch_rows
 
-    f, p = welch(series, fs=1.0 / interval, nperseg=series.shape[-1], axis=-1)
-    return f, p.mean(axis=0)
+    n = series.shape[-1]
+    return psd_frequencies(n, interval), welch_rows(series, interval, n).mean(axis=0)
 
 
 def _expected(config: Config) -> dict[str, float]:
