@@ -135,7 +135,7 @@ def test_run_writes_contract_and_resume_is_identical(tmp_path):
     with pytest.raises(Stop):
         run_ensemble(cfg, part, workers=1, chunk_size=1, progress=stop_after_one)
     assert not part.exists()  # never a partial file under the final name
-    assert len(list((tmp_path / "part.nc.chunks").glob("chunk_*.nc"))) == 1
+    assert len(list((tmp_path / "part.nc.chunks").glob("chunk_*.ckpt"))) == 1
     run_ensemble(cfg, part, workers=1, chunk_size=1, resume=True)
     assert part.read_bytes() == full.read_bytes()
     assert not (tmp_path / "part.nc.chunks").exists()

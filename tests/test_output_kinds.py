@@ -156,7 +156,7 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
     Stop, progress = _interrupt_after(30)
     with pytest.raises(Stop):
         run_ensemble(cfg, out, workers=1, chunk_size=9, progress=progress)
-    chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.nc"))
+    chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.ckpt"))
     assert 0 < len(chunks) < 8 and not out.exists()
     from nanorotor import io
     from nanorotor.io import planned_bytes

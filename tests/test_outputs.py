@@ -294,6 +294,81 @@ def test_single_trajectory_std_is_nan():
     assert np.all(np.isnan(r["std"]))
 
 
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(1, 80),
+    S=st.integers(1, 40),
+    scale=st.sampled_from([1e-12, 1.0, 3e7]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_compiled_welford_is_the_numpy_update_bitwise(n, S, scale, seed):
+    """MomentsPartial's blocks use the compiled Welford pass; it must be the documented numpy
+    update operation for operation (bitwise), for any block shape and magnitude."""
+    from nanorotor.integrators.samples import welford_columns
+    from nanorotor.outputs.statistics import welford
+
+    rows = np.random.default_rng(seed).exponential(size=(n, S)) * scale
+    count, mean, m2 = welford(rows)
+    mean_c, m2_c = welford_columns(rows)
+    assert count == n
+    assert np.array_equal(mean, mean_c) and np.array_equal(m2, m2_c)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    N=st.integers(1, 400),
+    T=st.integers(1, 30),
+    kind=st.sampled_from(["smooth", "random", "ties", "constant", "special"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_slab_quantiles_are_numpys_bitwise(N, T, kind, seed):
+    """The bracketed order statistics + numpy's interpolation give numpy.quantile's numbers
+    bitwise: rows that evolve slowly (brackets hold), independent rows (brackets fail, rows
+    sorted), heavy ties, constant rows, and NaN / inf (NaN rows left to numpy)."""
+    from nanorotor.integrators.samples import slab_quantiles
+
+    rng = np.random.default_rng(seed)
+    if kind == "smooth":
+        s = rng.exponential(size=N) * np.exp(np.cumsum(rng.normal(0, 1e-3, size=(T, N)), axis=0))
+    elif kind == "random":
+        s = rng.normal(size=(T, N)) * 10.0 ** rng.integers(-5, 5)
+    elif kind == "ties":
+        s = rng.integers(0, 4, size=(T, N)).astype(float)
+    elif kind == "constant":
+        s = np.full((T, N), rng.normal())
+    else:
+        s = rng.normal(size=(T, N))
+        s.flat[rng.integers(0, s.size, size=3)] = rng.choice([np.nan, np.inf, -np.inf], size=3)
+    with np.errstate(invalid="ignore"):
+        got = slab_quantiles(s, QUANTILES)
+        want = np.quantile(s, QUANTILES, axis=1)
+    assert got.shape == want.shape
+    assert np.array_equal(got, want, equal_nan=True)
+
+
+def test_handed_over_rows_are_kept_as_views_and_joined_without_copies():
+    """plan.chunk hands a chunk's series over (copy=False): the quantile partial keeps views of
+    it and its checkpoint array is the chunk's own rows (no copy); the results are those of
+    copied rows, and rows that are not consecutive pieces of one array are concatenated."""
+    from nanorotor.outputs.reduction import joined
+
+    N, S = 3 * BLOCK, 7
+    rows = np.random.default_rng(2).normal(size=(N, S))
+    kept = QuantilePartial(N)
+    kept.add_rows(0, rows, copy=False)
+    copied = QuantilePartial.from_chunk(0, rows.copy(), N)
+    arrays = kept.to_arrays()
+    assert np.shares_memory(arrays["acc_rows"], rows)
+    assert np.array_equal(arrays["acc_rows"], rows)
+    assert not np.shares_memory(copied.to_arrays()["acc_rows"], rows)
+    assert np.array_equal(kept.result()["quantile"], copied.result()["quantile"])
+    apart = joined([rows[:2], rows[3:5]])
+    assert not np.shares_memory(apart, rows)
+    assert np.array_equal(apart, np.concatenate([rows[:2], rows[3:5]]))
+    strided = rows[:, ::2]  # pieces of a non-contiguous view: copied
+    assert np.array_equal(joined([strided[:4], strided[4:]]), strided)
+
+
 # --- real short runs -------------------------------------------------------------------------
 
 

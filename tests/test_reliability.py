@@ -29,7 +29,7 @@ from nanorotor import safety
 from nanorotor.cli import app
 from nanorotor.config import parse_config
 from nanorotor.ensemble import run_ensemble
-from nanorotor.io import chunk_file_bytes, planned_bytes, results_file_bytes
+from nanorotor.io import chunk_file_bytes, planned_bytes, read_chunk_file, results_file_bytes
 
 CONFIG = """
 [feedback]
@@ -83,7 +83,7 @@ def _left(out: Path) -> list[str]:
 
 
 def _chunk_names(n: int) -> list[str]:
-    return [f"chunks/chunk_{k:06d}.nc" for k in range(n)]
+    return [f"chunks/chunk_{k:06d}.ckpt" for k in range(n)]
 
 
 def _resume_is_bitwise(config_file: Path, out: Path, reference: Path) -> str:
@@ -184,7 +184,7 @@ def test_disk_full_inside_the_writer_then_resume(tmp_path, config_file, referenc
     proc = _faulty_run(budget, config_file, out)
     assert proc.returncode == 1, proc.stderr[-3000:]
     text = " ".join(proc.stderr.split())
-    file = out.with_name(out.name + ".chunks") / "chunk_000002.nc" if where == "chunk" else out
+    file = out.with_name(out.name + ".chunks") / "chunk_000002.ckpt" if where == "chunk" else out
     _assert_disk_full_message(text, file, kept)
     assert _left(out) == [
         f"{out.name}.chunks",
@@ -283,7 +283,7 @@ def test_space_that_runs_out_during_the_run_then_resume(
     monkeypatch.setattr(safety, "free_bytes", free)
     res = _cli("run", str(config_file), "-o", str(out), "-q", "--no-figures")
     assert res.exit_code == 1
-    _assert_disk_full_message(_text(res), out.parent / "r.nc.chunks" / "chunk_000002.nc", 12)
+    _assert_disk_full_message(_text(res), out.parent / "r.nc.chunks" / "chunk_000002.ckpt", 12)
     assert "500 B free" in _text(res)
     assert _left(out) == ["r.nc.chunks", *_chunk_names(2), "chunks/manifest.json"]
     monkeypatch.undo()
@@ -463,26 +463,63 @@ def test_sweep_refuses_existing_output_and_resume_of_a_finished_sweep_returns(tm
 # ---------------------------------------------------------------------------------------------
 
 
+def test_chunk_file_round_trip_and_refusals(tmp_path):
+    """The raw checkpoint format gives back every array exactly (dtype, shape, bytes), its
+    digest is the SHA-256 of the file, and a file that is not one is refused (ValueError)."""
+    import hashlib
+
+    from nanorotor.io import write_chunk_file
+
+    rng = np.random.default_rng(0)
+    arrays = {
+        "energy": rng.normal(size=(3, 5)),
+        "quaternion": rng.normal(size=(3, 5, 4)),
+        "clip_count": np.arange(3, dtype=np.int64),
+        "partial__x__kind": np.frombuffer(b"moments", dtype=np.uint8),
+        "flags": np.array([True, False, True]),
+        "empty": np.zeros((0, 0)),
+        "strided": rng.normal(size=(4, 6))[:, ::2],
+    }
+    path = tmp_path / "c.ckpt"
+
+    def failure(p, n, cause):
+        raise AssertionError(cause)
+
+    digest = write_chunk_file(path, 42, arrays, failure)
+    assert digest == hashlib.sha256(path.read_bytes()).hexdigest()
+    start, back, digest2 = read_chunk_file(path)
+    assert (start, digest2) == (42, digest) and list(back) == list(arrays)
+    for name, a in arrays.items():
+        assert back[name].dtype == a.dtype and back[name].shape == a.shape, name
+        assert np.array_equal(back[name], a), name
+    data = path.read_bytes()
+    for bad in (b"NOTACHNK" + data[8:], data[:20], data[:-200]):
+        path.write_bytes(bad)
+        with pytest.raises(ValueError):
+            read_chunk_file(path)
+    with pytest.raises(TypeError, match="plain numbers"):
+        write_chunk_file(path, 0, {"s": np.array(["a"], dtype=object)}, failure)
+
+
 def test_damaged_checkpoints_are_recomputed_never_read(tmp_path, config_file, reference):
     out = tmp_path / "r.nc"
     _interrupted_run(tmp_path, config_file, out, stop_after=3)
     chunks = tmp_path / "r.nc.chunks"
-    c0, c1 = chunks / "chunk_000000.nc", chunks / "chunk_000001.nc"
+    c0, c1 = chunks / "chunk_000000.ckpt", chunks / "chunk_000001.ckpt"
     c0.write_bytes(c0.read_bytes()[:1000])  # truncated
     data = bytearray(c1.read_bytes())  # same size, one number altered
-    with xr.open_dataset(c1) as ds:
-        value = ds["energy"].values[0, 5].tobytes()
+    value = read_chunk_file(c1)[1]["energy"][0, 5].tobytes()
     at = bytes(data).index(value)
     data[at] ^= 0x01
     c1.write_bytes(bytes(data))
-    with xr.open_dataset(c1) as ds:  # still a valid file: only the checksum tells
-        assert ds["energy"].values[0, 5].tobytes() != value
+    # still a readable file: only the checksum tells
+    assert read_chunk_file(c1)[1]["energy"][0, 5].tobytes() != value
     note = _resume_is_bitwise(config_file, out, reference)
-    assert "checkpoint chunk_000000.nc is damaged (truncated: 1000 of" in note
+    assert "checkpoint chunk_000000.ckpt is damaged (truncated: 1000 of" in note
     assert "recomputing trajectories 0..5" in note
-    assert "checkpoint chunk_000001.nc is damaged (its checksum does not match" in note
+    assert "checkpoint chunk_000001.ckpt is damaged (its checksum does not match" in note
     assert "recomputing trajectories 6..11" in note
-    assert "chunk_000002.nc" not in note
+    assert "chunk_000002.ckpt" not in note
 
 
 def test_checkpoints_of_another_version_or_config_are_refused(tmp_path, config_file, reference):
@@ -572,7 +609,7 @@ def test_write_errors_other_than_space_are_one_message(tmp_path, config_file, mo
     res = _cli("run", str(config_file), "-o", str(out), "-q", "--no-figures")
     assert res.exit_code == 1
     text = _text(res)
-    assert f"cannot write {tmp_path / 'r.nc.chunks' / 'chunk_000000.nc'}: Input/output error" in (
+    assert f"cannot write {tmp_path / 'r.nc.chunks' / 'chunk_000000.ckpt'}: Input/output error" in (
         text
     )
     assert "Traceback" not in text and _left(out) == []

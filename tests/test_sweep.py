@@ -277,7 +277,7 @@ def test_interrupt_then_resume_gives_the_identical_file(tmp_path, cluster, refer
 
     with pytest.raises(Stop):
         run_sweep(BASE, SPEC, out, client=client, progress=stop_after_two_chunks)
-    chunks = sorted((tmp_path / "res.nc.chunks").glob("chunk_*.nc"))
+    chunks = sorted((tmp_path / "res.nc.chunks").glob("chunk_*.ckpt"))
     assert len(chunks) == 2 and not out.exists()
     seen = []
     run_sweep(BASE, SPEC, out, client=client, resume=True, progress=lambda d, t: seen.append(d))
@@ -300,7 +300,7 @@ def test_killed_client_then_cli_resume(tmp_path, cluster, reference):
     """)
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=120)
     assert proc.returncode == 9, proc.stderr.decode()[-2000:]
-    assert len(list((tmp_path / "k.nc.chunks").glob("chunk_*.nc"))) == 3 and not out.exists()
+    assert len(list((tmp_path / "k.nc.chunks").glob("chunk_*.ckpt"))) == 3 and not out.exists()
     cfg = tmp_path / "sweep.toml"
     cfg.write_text(TOML)
     result = CliRunner().invoke(

@@ -1,17 +1,19 @@
 """Results files (netCDF4 via h5netcdf), written atomically, with verified chunk checkpoints.
 
-A run writes each finished chunk of trajectories to ``<output>.chunks/chunk_<k>.nc`` (written
-to a temporary name and renamed) and records its size and SHA-256 in
-``<output>.chunks/manifest.json`` (also replaced atomically), then streams the chunks into
+A run writes each finished chunk of trajectories to ``<output>.chunks/chunk_<k>.ckpt`` (a raw
+format of its own, :func:`write_chunk_file`; written to a temporary name and renamed) and
+records its size and SHA-256 in ``<output>.chunks/manifest.json`` (also replaced atomically),
+then streams the chunks into
 ``<output>.partial`` and renames it to ``<output>``. A file under the final name is therefore
 always complete; after an interruption ``--resume`` reuses the finished chunks whose checksum
 still matches and recomputes the others.
 
-Every netCDF file is written through :func:`netcdf_writer`: the space it needs is checked and
-reserved first, and HDF5 writes through a Python file object that never hands HDF5 a failed
-write. (HDF5 that meets ENOSPC in the middle of a write is left in a state in which it
-segfaults at interpreter exit; here the error is kept aside, HDF5 closes normally, the
-temporary file is removed and one :class:`~nanorotor.safety.WriteFailed` is raised.)
+Every file is written through a guarded file (:func:`netcdf_writer` for netCDF): the space
+it needs is checked and reserved first, and HDF5 writes through a Python file object that
+never hands HDF5 a failed write. (HDF5 that meets ENOSPC in the middle of a write is left in
+a state in which it segfaults at interpreter exit; here the error is kept aside, HDF5 closes
+normally, the temporary file is removed and one :class:`~nanorotor.safety.WriteFailed` is
+raised.)
 """
 
 from __future__ import annotations
@@ -39,11 +41,6 @@ from .variables import COMPONENTS, SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIA
 _SERIES = (*SERIES_VARIABLES, "p45", "px")
 #: checkpoint array names of the reductions' partials start with this (outputs.wiring)
 _PARTIAL_PREFIX = "partial__"
-#: variable of a chunk file that holds the partials' arrays, as bytes one after the other
-#: (one HDF5 dataset however many arrays: h5netcdf's cost grows with the variables), and
-#: its attribute that lists them: [[name, dtype, shape, offset], ...] (JSON)
-_PARTIAL_VAR = "partials"
-_PARTIAL_INDEX = "partials_index"
 
 __all__ = [
     "ChunkStore",
@@ -56,7 +53,8 @@ __all__ = [
     "results_file_bytes",
 ]
 
-MANIFEST_FORMAT = 2
+#: 3: chunk files in the raw format of :func:`write_chunk_file` (2: netCDF chunk files)
+MANIFEST_FORMAT = 3
 
 #: HDF5/netCDF metadata allowance per file and per variable (bytes; measured: 12-32 kB a file)
 _FILE_OVERHEAD = 24_576
@@ -170,10 +168,11 @@ class _GuardedFile:
     def close(self) -> None:
         """Nothing: a writer (xarray) that closes its target leaves the file to :meth:`finish`."""
 
-    def finish(self) -> None:
-        """Cut the file to HDF5's end and flush it to the device."""
+    def finish(self, durable: bool = True) -> None:
+        """Cut the file to HDF5's end and (``durable``) flush it to the device."""
         os.ftruncate(self.fd, self.eof)
-        os.fsync(self.fd)
+        if durable:
+            os.fsync(self.fd)
 
     def release(self) -> None:
         """Close the descriptor."""
@@ -183,8 +182,11 @@ class _GuardedFile:
 
 
 @contextmanager
-def _guarded_file(path: Path, needed: int, failure: Failure) -> Iterator[_GuardedFile]:
-    """A :class:`_GuardedFile` at ``path`` (see :func:`netcdf_writer`)."""
+def _guarded_file(
+    path: Path, needed: int, failure: Failure, *, durable: bool = True
+) -> Iterator[_GuardedFile]:
+    """A :class:`_GuardedFile` at ``path`` (see :func:`netcdf_writer`); ``durable``: fsync it
+    when done (the chunk checkpoints skip that: their checksums catch a file lost in a crash)."""
     free = safety.free_bytes(path.parent)
     if free < needed:
         raise failure(path, needed, OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
@@ -204,7 +206,7 @@ def _guarded_file(path: Path, needed: int, failure: Failure) -> Iterator[_Guarde
         if g.error is not None:
             raise failure(path, needed, g.error) from None
         try:
-            g.finish()
+            g.finish(durable)
         except OSError as exc:  # a delayed error (NFS, quota) surfaces at fsync
             raise failure(path, needed, exc) from None
         ok = True
@@ -286,8 +288,8 @@ def _width(name: str) -> int:
 
 
 def chunk_file_bytes(arrays: dict[str, np.ndarray]) -> int:
-    """An upper estimate of the size of a chunk file (contiguous variables)."""
-    return _FILE_OVERHEAD + sum(a.nbytes + _VAR_OVERHEAD for a in arrays.values())
+    """An upper estimate of the size of a chunk file (:func:`write_chunk_file`)."""
+    return _CHUNK_HEADER + sum(_aligned(a.nbytes) + _ENTRY_BYTES for a in arrays.values())
 
 
 def planned_bytes(names, n_traj: int, n_times: int, *, reductions=None, itemsize: int = 8) -> int:
@@ -295,12 +297,12 @@ def planned_bytes(names, n_traj: int, n_times: int, *, reductions=None, itemsize
     (with ``reductions``, an OutputPlan: its partials too; ``itemsize`` of the series)."""
     names = [v for v in _SERIES if v in names] + list(TRAJECTORY_VARIABLES)
     per = sum(itemsize * n_times * _width(v) if v in _SERIES else 8 for v in names)
-    n = _FILE_OVERHEAD + n_traj * per + _VAR_OVERHEAD * len(names)
+    n = _CHUNK_HEADER + n_traj * per + (_ALIGN + _ENTRY_BYTES) * len(names)
     if reductions is not None:
-        # the partials, packed in one variable; its index attribute lists each partial's
-        # arrays (about 10: kind, meta, params, acc/summary fields, pending), < 100 B each
+        # each partial has about 10 arrays (kind, meta, params, acc/summary fields, pending),
+        # each with a header entry and its alignment padding
         partials = 2 * len(reductions.statistics) + len(reductions.final) + len(reductions.psd)
-        n += reductions.checkpoint_bytes(n_traj) + _VAR_OVERHEAD + 1000 * partials
+        n += reductions.checkpoint_bytes(n_traj) + 12 * (_ALIGN + _ENTRY_BYTES) * partials
     return n
 
 
@@ -342,6 +344,90 @@ def ensure_space(store: ChunkStore, chunks: list[int], output: Path, results: in
 # Checkpoints
 # ---------------------------------------------------------------------------------------------
 
+#: file name suffix of the chunk checkpoints
+CHUNK_SUFFIX = ".ckpt"
+#: first bytes of a chunk file (the format's name and version)
+_CHUNK_MAGIC = b"NRCHUNK1"
+#: alignment of the header and of every array in a chunk file (bytes)
+_ALIGN = 64
+#: a chunk file's fixed header allowance, and the header bytes per array (upper bounds)
+_CHUNK_HEADER = 4096
+_ENTRY_BYTES = 160
+
+
+def _aligned(n: int) -> int:
+    return -(-int(n) // _ALIGN) * _ALIGN
+
+
+def write_chunk_file(
+    path: Path, start: int, arrays: dict[str, np.ndarray], failure: Failure
+) -> str:
+    """Write a chunk checkpoint (raw format) at ``path``; returns the file's SHA-256 (hex).
+
+    The format, private to the checkpoints: ``NRCHUNK1``, the header's length (uint64, little
+    endian), the header (JSON: ``start`` and ``arrays`` = [[name, dtype, shape, offset], ...],
+    offsets from the end of the padded header), then each array's bytes (C order), header and
+    arrays padded with zeros to 64 bytes. The bytes are written once, in file order, through
+    the same guarded file as the netCDF files (space reserved first, no failed write handed
+    on) and hashed as they are written: no copy of the arrays, no read back, no fsync (a chunk
+    lost in a crash fails its checksum and is recomputed)."""
+    entries, offset, parts = [], 0, []
+    for name, arr in arrays.items():
+        a = np.ascontiguousarray(arr)
+        if a.dtype.hasobject:
+            raise TypeError(f"checkpoint array {name!r} has dtype {a.dtype}, not plain numbers")
+        entries.append([name, a.dtype.str, list(a.shape), offset])
+        parts.append(a)
+        offset += _aligned(a.nbytes)
+    header = json.dumps({"start": int(start), "arrays": entries}).encode()
+    head = _aligned(16 + len(header))
+    size = head + offset
+    h = hashlib.sha256()
+    with _guarded_file(Path(path), size, failure, durable=False) as g:
+
+        def put(data) -> None:
+            h.update(data)
+            g.write(data)
+
+        put(_CHUNK_MAGIC + len(header).to_bytes(8, "little") + header)
+        put(bytes(head - 16 - len(header)))
+        for a in parts:
+            view = memoryview(a.reshape(-1)).cast("B") if a.size else b""
+            put(view)
+            put(bytes(_aligned(a.nbytes) - a.nbytes))
+    return h.hexdigest()
+
+
+def read_chunk_file(path: Path) -> tuple[int, dict[str, np.ndarray], str]:
+    """(start, arrays, SHA-256 of the file) of a chunk file of :func:`write_chunk_file`, from
+    one read of the file (the arrays are views into it). A file that is not one (wrong magic,
+    a header or an array past its end) raises ValueError."""
+    size = Path(path).stat().st_size
+    buf = np.empty(size, dtype=np.uint8)
+    with open(path, "rb", buffering=0) as f:
+        got = f.readinto(memoryview(buf)) if size else 0
+    digest = hashlib.sha256(buf[:got]).hexdigest()
+    if got != size or size < 16 or buf[:8].tobytes() != _CHUNK_MAGIC:
+        raise ValueError(f"{path} is not a nanorotor chunk file")
+    n = int.from_bytes(buf[8:16].tobytes(), "little")
+    if 16 + n > size:
+        raise ValueError(f"{path}: header past the end of the file")
+    head = _aligned(16 + n)
+    arrays = {}
+    try:
+        meta = json.loads(buf[16 : 16 + n].tobytes())
+        for name, dtype, shape, offset in meta["arrays"]:
+            dt = np.dtype(dtype)
+            nbytes = dt.itemsize * math.prod(shape)
+            lo = head + int(offset)
+            if lo + nbytes > size:
+                raise ValueError(f"{path}: array {name!r} past the end of the file")
+            arrays[name] = buf[lo : lo + nbytes].view(dt).reshape(shape)
+        start = int(meta["start"])
+    except (KeyError, TypeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: unreadable header ({exc})") from None
+    return start, arrays, digest
+
 
 class ChunkStore:
     """The checkpoint directory of one run: chunk files and the manifest that vouches for them.
@@ -374,6 +460,7 @@ class ChunkStore:
         self.hint = hint
         self.notify = notify or _log
         self.chunks: dict[int, dict] = {}
+        self._kept: dict[int, tuple[int, dict[str, np.ndarray]]] = {}
         if self.dir.exists():
             self._adopt(resume, overwrite)
         try:
@@ -388,7 +475,7 @@ class ChunkStore:
     def _adopt(self, resume: bool, overwrite: bool) -> None:
         """Reuse, discard or refuse what is in the checkpoint directory."""
         old = self._load()
-        files = sorted(self.dir.glob("chunk_*.nc"))
+        files = sorted(self.dir.glob(f"chunk_*{CHUNK_SUFFIX}"))
         entries = (old or {}).get("chunks", {})
         if not files:  # nothing worth keeping
             shutil.rmtree(self.dir)
@@ -510,47 +597,31 @@ class ChunkStore:
         return safety.write_failure(path, needed, cause, self.kept(), self.hint)
 
     def path(self, k: int) -> Path:
-        return self.dir / f"chunk_{k:06d}.nc"
+        return self.dir / f"chunk_{k:06d}{CHUNK_SUFFIX}"
 
     def done(self, k: int) -> bool:
         return k in self.chunks
 
     def write(self, k: int, start: int, arrays: dict[str, np.ndarray]) -> None:
-        """Write chunk k (trajectories start .. start+len) atomically and record it."""
+        """Write chunk k (trajectories start .. start+len) atomically and record it.
+
+        A chunk without per-trajectory series (only per-trajectory values and partials) is
+        also kept in memory until :meth:`read` hands it out once, so that a run does not read
+        back what it has just computed (the file is still written, for ``--resume``)."""
         final = self.path(k)
         tmp = final.with_suffix(".tmp")
-        plain = {k: v for k, v in arrays.items() if not k.startswith(_PARTIAL_PREFIX)}
-        parts = {k: v for k, v in arrays.items() if k.startswith(_PARTIAL_PREFIX)}
-        n_traj = next(iter(plain.values())).shape[0]
+        n_traj = next(a for n, a in arrays.items() if not n.startswith(_PARTIAL_PREFIX)).shape[0]
 
         def failure(path: Path, needed: int, cause: BaseException) -> WriteFailed:
             return self.failure(final, needed, cause)
 
-        with netcdf_writer(tmp, chunk_file_bytes(arrays), failure) as f:
-            n_times = next((a.shape[1] for a in plain.values() if a.ndim >= 2), 1)
-            f.dimensions = {"trajectory": n_traj, "time": n_times}
-            f.attrs["start"] = start
-            for name, arr in plain.items():
-                dims = ("trajectory", "time", f"{name}_component")[: arr.ndim]
-                if arr.ndim == 3:
-                    f.dimensions[dims[2]] = arr.shape[2]
-                f.create_variable(name, dims, data=arr)
-            if parts:  # the reductions' partials: arrays of any shape and dtype, packed
-                index, blobs, offset = [], [], 0
-                for name, arr in parts.items():
-                    arr = np.ascontiguousarray(arr)
-                    index.append([name, arr.dtype.str, list(arr.shape), offset])
-                    blobs.append(arr.view(np.uint8).reshape(-1))
-                    offset += arr.nbytes
-                f.dimensions["partial_bytes"] = offset
-                v = f.create_variable(_PARTIAL_VAR, ("partial_bytes",), data=np.concatenate(blobs))
-                v.attrs[_PARTIAL_INDEX] = json.dumps(index)
+        digest = write_chunk_file(tmp, start, arrays, failure)
         try:
             entry = {
                 "start": int(start),
                 "stop": int(start + n_traj),
                 "bytes": tmp.stat().st_size,
-                "sha256": file_sha256(tmp),
+                "sha256": digest,
             }
             os.replace(tmp, final)
             self.chunks[k] = entry
@@ -559,33 +630,31 @@ class ChunkStore:
             tmp.unlink(missing_ok=True)
             self.chunks.pop(k, None)
             raise self.failure(self.manifest, 4096, exc) from None
+        if not any(name in _SERIES for name in arrays):
+            self._kept[k] = (int(start), dict(arrays))
 
     def read(self, k: int) -> tuple[int, dict[str, np.ndarray]]:
-        """Chunk k's first trajectory and arrays, after checking it against the manifest."""
+        """Chunk k's first trajectory and arrays: the kept copy of a chunk written by this
+        store (handed out once), else the file, checked against the manifest (size and the
+        SHA-256 of the very bytes that are parsed)."""
+        if k in self._kept:
+            return self._kept.pop(k)
         e = self.chunks[k]
         path = self.path(k)
-        if (
-            not path.exists()
-            or path.stat().st_size != e["bytes"]
-            or file_sha256(path) != e["sha256"]
-        ):
+        try:
+            if path.stat().st_size != e["bytes"]:
+                raise ValueError("size")
+            start, arrays, digest = read_chunk_file(path)
+            if digest != e["sha256"]:
+                raise ValueError("checksum")
+        except (OSError, ValueError):
             self.chunks.pop(k)
             self._save()
             raise RunRefused(
                 f"checkpoint {path} changed after it was written (size or checksum); "
                 "run the same command with --resume to recompute it"
-            )
-        with h5netcdf.File(path, "r") as f:
-            arrays = {name: v[...] for name, v in f.variables.items() if name != _PARTIAL_VAR}
-            if _PARTIAL_VAR in f.variables:
-                v = f.variables[_PARTIAL_VAR]
-                blob = v[...]
-                for name, dtype, shape, offset in json.loads(v.attrs[_PARTIAL_INDEX]):
-                    dt = np.dtype(dtype)
-                    count = int(np.prod(shape, dtype=np.int64))
-                    a = np.frombuffer(blob, dtype=dt, count=count, offset=offset)
-                    arrays[name] = a.reshape(shape)
-            return int(f.attrs["start"]), arrays
+            ) from None
+        return start, arrays
 
     def remove(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)

@@ -1,4 +1,5 @@
-"""Compiled per-sample observables: energy and clip count in one pass over (n, L).
+"""Compiled passes over samples: energy and clip count in one pass over (n, L); Welford's
+mean and M2 over trajectories for the ``[output] statistics``.
 
 The formulas are those of :func:`nanorotor.state.energy_vector` (epsilon without cancellation)
 and of the kernel's measured signal (``feedback.compiled.g_signal``: q q' = L.(n x g)/I_x); tests
@@ -15,7 +16,7 @@ from ..feedback.compiled import g_signal, kernel_form
 from ..feedback.signals import MeasuredSignal, parse_signal
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 
-__all__ = ["energy_and_clips"]
+__all__ = ["energy_and_clips", "welford_columns", "slab_quantiles"]
 
 
 @njit(cache=True, parallel=True)
@@ -88,3 +89,150 @@ def energy_and_clips(
         out_clip,
     )
     return out_e, out_clip
+
+
+@njit(cache=True, error_model="numpy")
+def _welford_columns(rows, mean, m2):
+    # rows outer, columns inner: contiguous, vectorised (numpy's error model: no division
+    # checks); per column the operations and their order are those of statistics.welford
+    n, S = rows.shape
+    for s in range(S):
+        mean[s] = rows[0, s]
+        m2[s] = 0.0
+    for i in range(1, n):
+        count = float(i + 1)
+        row = rows[i]
+        for s in range(S):
+            x = row[s]
+            delta = x - mean[s]
+            m = mean[s] + delta / count
+            mean[s] = m
+            m2[s] = m2[s] + delta * (x - m)
+
+
+def welford_columns(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(mean (S,), M2 (S,)) of ``rows`` (n >= 1, S) by Welford's update over the rows in order:
+    compiled, the same operations in the same order per column as
+    :func:`nanorotor.outputs.statistics.welford` (bitwise equal; tested)."""
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    mean, m2 = np.empty(rows.shape[1]), np.empty(rows.shape[1])
+    _welford_columns(rows, mean, m2)
+    return mean, m2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _slab_order_statistics(s, ranks, first, last, stats, has_nan):
+    """stats[t, r] = the ranks[r]-th smallest of s[t] (s: (T, N) C array, one row per time),
+    exactly; has_nan[t] = whether s[t] holds a NaN (its stats are then not set).
+
+    ranks: sorted distinct ranks, in G groups of consecutive ranks (group g: ranks[first[g]]
+    .. ranks[last[g]]), each with one bracket. The first row, and any row whose brackets do
+    not hold, is sorted. Every other row is scanned against brackets [lo, hi] around the
+    previous row's order statistics: a first pass counts the values below and inside each
+    bracket (branch-free, vectorised); the bracket holds when below <= its first rank and
+    below + inside > its last rank, and then a second pass collects the values inside, whose
+    sorted order gives the order statistics (rank k is the (k - below)-th of them)."""
+    T, N = s.shape
+    R = ranks.shape[0]
+    G = first.shape[0]
+    width = np.zeros(R)
+    buf = np.empty(N)
+    previous = False  # whether stats[t - 1] holds
+    for t in range(T):
+        x = s[t]
+        done = False
+        if previous:
+            nan = 0
+            for i in range(N):
+                nan += x[i] != x[i]
+            if nan:
+                has_nan[t] = True
+                previous = False
+                continue
+            done = True
+            for g in range(G):
+                r0, r1 = first[g], last[g]
+                k0, k1 = ranks[r0], ranks[r1]
+                held = False
+                for attempt in range(4):  # a bracket that misses is widened 8x, then 64x, ...
+                    f = 8.0**attempt
+                    a = stats[t - 1, r0] - f * width[r0]
+                    b = stats[t - 1, r1] + f * width[r1]
+                    below = 0
+                    inside = 0
+                    for i in range(N):
+                        v = x[i]
+                        below += v < a
+                        inside += (v >= a) & (v <= b)
+                    if below <= k0 and below + inside > k1:
+                        held = True
+                        break
+                if not held:
+                    done = False
+                    break
+                m = 0
+                for i in range(N):
+                    v = x[i]
+                    if v >= a and v <= b:
+                        buf[m] = v
+                        m += 1
+                sel = np.sort(buf[:m])
+                for k in range(r0, r1 + 1):
+                    stats[t, k] = sel[ranks[k] - below]
+        if not done:
+            xs = np.sort(x)
+            if xs[N - 1] != xs[N - 1]:  # NaN sorts last
+                has_nan[t] = True
+                previous = False
+                continue
+            for r in range(R):
+                stats[t, r] = xs[ranks[r]]
+        # the next bracket's half-width: 4 times this step's change, or 0.8 of the last
+        # half-width if that is more (a running maximum that decays), at least 1e-9 of the
+        # value; 4x wider after the row had to be sorted
+        for r in range(R):
+            step = 4.0 * abs(stats[t, r] - stats[t - 1, r]) if previous else 0.0
+            width[r] = max(step, 0.8 * width[r], 1e-9 * abs(stats[t, r]) + 1e-300)
+            if previous and not done:
+                width[r] *= 4.0
+        previous = True
+
+
+def slab_quantiles(s: np.ndarray, levels) -> np.ndarray:
+    """numpy.quantile(s, levels, axis=1) (default "linear" method), bitwise, for a slab s
+    (T, N) of T sample times x N trajectories: (len(levels), T).
+
+    The order statistics come from :func:`_slab_order_statistics` (exact; one pass per row
+    instead of a selection); the interpolation is numpy's own (``_lerp``: a + (b - a) g, and
+    b - (b - a)(1 - g) where g >= 0.5, with numpy's indexes and g); rows with a NaN are left
+    to numpy.quantile itself. Releases the GIL (threads may run slabs side by side)."""
+    s = np.ascontiguousarray(s, dtype=np.float64)
+    T, N = s.shape
+    q = np.asanyarray(levels, dtype=np.float64)
+    # numpy's virtual indexes, neighbours (the last value above the range) and gamma
+    virtual = (N - 1) * q
+    prev = np.floor(virtual)
+    nxt = prev + 1
+    above = virtual >= N - 1
+    prev[above] = -1
+    nxt[above] = -1
+    prev = prev.astype(np.intp)
+    nxt = nxt.astype(np.intp)
+    gamma = np.asanyarray(virtual - prev, dtype=virtual.dtype)
+    prev_rank, next_rank = prev % N, nxt % N
+    ranks = np.unique(np.concatenate([prev_rank, next_rank])).astype(np.int64)
+    starts = [0] + [r for r in range(1, len(ranks)) if ranks[r] != ranks[r - 1] + 1]
+    first = np.array(starts, dtype=np.int64)  # consecutive ranks share a bracket
+    last = np.array([*starts[1:], len(ranks)], dtype=np.int64) - 1
+    stats = np.empty((T, len(ranks)))
+    has_nan = np.zeros(T, dtype=np.bool_)
+    _slab_order_statistics(s, ranks, first, last, stats, has_nan)
+    a = stats[:, np.searchsorted(ranks, prev_rank)].T  # (Q, T)
+    b = stats[:, np.searchsorted(ranks, next_rank)].T
+    g = gamma[:, None]
+    diff = b - a
+    out = a + diff * g
+    np.subtract(b, diff * (1 - g), out=out, where=np.broadcast_to(g >= 0.5, out.shape))
+    for t in np.flatnonzero(has_nan):
+        out[:, t] = np.quantile(s[t], q)
+    return out

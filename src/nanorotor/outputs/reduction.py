@@ -27,7 +27,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["BLOCK", "BlockedPartial", "block_bounds", "n_blocks", "PARTIAL_KINDS", "register"]
+__all__ = [
+    "BLOCK",
+    "BlockedPartial",
+    "block_bounds",
+    "joined",
+    "n_blocks",
+    "PARTIAL_KINDS",
+    "register",
+]
 
 #: trajectories per canonical reduction block
 BLOCK = 64
@@ -40,6 +48,33 @@ def register(cls: type[BlockedPartial]) -> type[BlockedPartial]:
     """Class decorator: make ``cls`` known to :meth:`BlockedPartial.from_arrays` by its kind."""
     PARTIAL_KINDS[cls.kind] = cls
     return cls
+
+
+def joined(parts: list[np.ndarray]) -> np.ndarray:
+    """``numpy.concatenate(parts, axis=0)`` without the copy where it can be avoided: one part
+    is returned as it is, and consecutive pieces of one C array (the blocks of a handed-over
+    chunk) as a view of it. The result must not be modified."""
+    first = parts[0]
+    if len(parts) == 1:
+        return first
+    base = first.base
+    if isinstance(base, np.ndarray) and base.flags.c_contiguous and base.dtype == first.dtype:
+        at = first.ctypes.data
+        for p in parts:
+            if (
+                p.base is not base
+                or not p.flags.c_contiguous
+                or p.shape[1:] != first.shape[1:]
+                or p.ctypes.data != at
+            ):
+                break
+            at += p.nbytes
+        else:
+            offset = (first.ctypes.data - base.ctypes.data) // first.itemsize
+            count = sum(p.size for p in parts)
+            flat = base.reshape(-1)[offset : offset + count]
+            return flat.reshape((count // max(1, first[0].size), *first.shape[1:]))
+    return np.concatenate(parts, axis=0)
 
 
 def n_blocks(total: int, block: int = BLOCK) -> int:
@@ -83,9 +118,9 @@ class BlockedPartial:
         """Raise ValueError for bad parameters (default: accept)."""
 
     def _block(self, rows: np.ndarray) -> dict[str, np.ndarray]:  # pragma: no cover
-        """Summary of one complete block from ``rows`` (b, S), a new float64 C array of the
-        block's trajectories in index order (the summary may keep it); every field has a
-        leading axis (scalars as (1,))."""
+        """Summary of one complete block from ``rows`` (b, S), a float64 C array of the
+        block's trajectories in index order that nobody modifies (the summary may keep it);
+        every field has a leading axis (scalars as (1,))."""
         raise NotImplementedError
 
     def _combine(self, acc: Any, summary: dict[str, np.ndarray]) -> Any:  # pragma: no cover
@@ -101,7 +136,9 @@ class BlockedPartial:
         return dict(acc)
 
     def _acc_from_arrays(self, arrays: dict[str, np.ndarray]) -> Any:
-        return {k: np.array(v) for k, v in arrays.items()}
+        """The accumulator from arrays (default: the dict itself; the arrays may be read-only
+        views into a checkpoint, never modified: see :meth:`_combine`)."""
+        return {k: np.asarray(v) for k, v in arrays.items()}
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -117,9 +154,13 @@ class BlockedPartial:
     def n_blocks(self) -> int:
         return n_blocks(self.total, self.block)
 
-    def add_rows(self, start: int, rows: np.ndarray) -> None:
-        """Add the series ``rows`` (n, S) of trajectories start .. start + n - 1."""
+    def add_rows(self, start: int, rows: np.ndarray, *, copy: bool = True) -> None:
+        """Add the series ``rows`` (n, S) of trajectories start .. start + n - 1.
+
+        ``copy=False``: the caller hands ``rows`` over (a float64 C array it never modifies
+        again), and the partial may keep views of it instead of copies."""
         rows = np.asarray(rows, dtype=np.float64)
+        copy = copy or not rows.flags.c_contiguous
         if rows.ndim != 2:
             raise ValueError(f"rows must be (trajectories, samples), got shape {rows.shape}")
         start, stop = int(start), int(start) + rows.shape[0]
@@ -131,8 +172,9 @@ class BlockedPartial:
             a, z = max(lo, start), min(hi, stop)
             if a == lo and z == hi:
                 self._check_new(b)
-                # a fresh copy, as for pending rows: _block always sees a new C array
-                self._summaries[b] = self._block(np.array(rows[a - start : z - start]))
+                # a fresh copy (or the handed-over rows): _block sees a C array nobody modifies
+                block_rows = rows[a - start : z - start]
+                self._summaries[b] = self._block(np.array(block_rows) if copy else block_rows)
             else:
                 for k in range(a, z):
                     self._add_pending(b, k, rows[k - start])
@@ -222,7 +264,7 @@ class BlockedPartial:
         if blocks:
             for field in self._summaries[blocks[0]]:
                 parts = [np.atleast_1d(self._summaries[b][field]) for b in blocks]
-                out[f"summary_{field}"] = np.concatenate(parts, axis=0)
+                out[f"summary_{field}"] = joined(parts)
                 out[f"summary_len_{field}"] = np.array([p.shape[0] for p in parts], np.int64)
         index = sorted((k, b) for b, pend in self._pending.items() for k in pend)
         out["pending_index"] = np.array([k for k, _ in index], dtype=np.int64)
@@ -251,7 +293,7 @@ class BlockedPartial:
             data = np.asarray(arrays[f"summary_{field}"])
             ends = np.cumsum(np.asarray(arrays[f"summary_len_{field}"]))
             for b, piece in zip(blocks, np.split(data, ends[:-1]), strict=True):
-                part._summaries.setdefault(b, {})[field] = np.array(piece)
+                part._summaries.setdefault(b, {})[field] = piece  # a view, never modified
         for k, row in zip(
             np.asarray(arrays["pending_index"]).tolist(),
             np.asarray(arrays["pending_rows"]),

@@ -181,7 +181,8 @@ class OutputPlan:
 
     def chunk(self, start: int, series: Mapping[str, np.ndarray]) -> ChunkPartials:
         """Partials of trajectories [start, start + n) from their series (n, S) per variable
-        (``chunk_result`` output plus detector traces; extra keys are ignored)."""
+        (``chunk_result`` output plus detector traces; extra keys are ignored). The series are
+        handed over: the partials keep views of them, so they must not be modified after."""
         parts = self.empty()
         for (v, kind), part in parts.partials.items():
             if v not in series:
@@ -189,7 +190,10 @@ class OutputPlan:
             rows = np.asarray(series[v])
             if rows.ndim != 2 or rows.shape[1] != self.n_samples:
                 raise ValueError(f"{v}: expected (n, {self.n_samples}), got {rows.shape}")
-            part.add_rows(start, rows[:, -1:] if kind == FinalPartial.kind else rows)
+            if kind == FinalPartial.kind:
+                part.add_rows(start, rows[:, -1:])
+            else:  # the chunk's own series, never modified: its blocks are kept as views
+                part.add_rows(start, rows, copy=False)
         return parts
 
     def from_arrays(self, arrays: Mapping[str, np.ndarray]) -> ChunkPartials:

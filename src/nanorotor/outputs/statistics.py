@@ -12,9 +12,10 @@ only (relative ~1e-15 for data whose mean is not small against its spread; teste
 
 Quantiles (5 %, 50 %, 95 %) are **exact**: the partial keeps the rows of the variable and the
 finished reduction is ``numpy.quantile(..., QUANTILES)`` (default "linear" method) over the
-trajectories -- bitwise the numpy result on the full (N, S) array (computed over slabs of 256
-sample times: 0.54 s for 12,000 x 1,001 samples on one core, against 1.5 s for axis 0 of the
-full array).
+trajectories -- bitwise the numpy result on the full (N, S) array, computed over slabs of 256
+sample times on threads, each by :func:`nanorotor.integrators.samples.slab_quantiles` (the
+order statistics of a sample time found by one bracketed pass around those of the previous
+sample time, checked by counting, sorted where the check fails; numpy's interpolation).
 
 Why exact rather than a mergeable histogram: integer counts would merge exactly in any order,
 but at relative resolution eps it needs ~log2(max/min)/eps bins per sample time, and a chunk
@@ -32,11 +33,13 @@ once merged.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 
-from .reduction import BlockedPartial, register
+from .reduction import BlockedPartial, joined, register
 
 __all__ = ["QUANTILES", "MomentsPartial", "QuantilePartial", "welford", "chan_merge"]
 
@@ -83,8 +86,12 @@ class MomentsPartial(BlockedPartial):
     kind = "moments"
 
     def _block(self, rows: np.ndarray) -> dict[str, np.ndarray]:
-        n, mean, m2 = welford(rows)
-        return {"count": np.array([n], dtype=np.int64), "mean": mean, "m2": m2}
+        # the compiled twin of welford() (bitwise equal; tested), imported here so that
+        # nanorotor.outputs loads numba only when a run reduces
+        from ..integrators.samples import welford_columns
+
+        mean, m2 = welford_columns(rows)
+        return {"count": np.array([rows.shape[0]], dtype=np.int64), "mean": mean, "m2": m2}
 
     def _combine(self, acc: Any, summary: dict[str, np.ndarray]) -> Any:
         new = (int(summary["count"][0]), summary["mean"], summary["m2"])
@@ -117,26 +124,50 @@ class QuantilePartial(BlockedPartial):
         return [*(acc or []), summary["rows"]]
 
     def _acc_to_arrays(self, acc: Any) -> dict[str, np.ndarray]:
-        return {"rows": np.concatenate(acc, axis=0)}
+        return {"rows": joined(acc)}
 
     def _acc_from_arrays(self, arrays: dict[str, np.ndarray]) -> Any:
-        return [np.array(arrays["rows"])]
+        return [np.asarray(arrays["rows"])]
 
-    #: sample times per slab of the final quantile pass (memory N x SLAB x 8 bytes)
+    #: sample times per slab of the final quantile pass (memory N x SLAB x 8 bytes a thread)
     SLAB = 256
 
     def _finish(self, acc: Any) -> dict[str, np.ndarray]:
-        # numpy.quantile over contiguous (times, trajectories) slabs built from the blocks:
-        # the same order statistics and interpolation as over axis 0 of the (N, S) array
-        # (bitwise; tested), ~3x faster, without a second copy of all rows
+        # numpy.quantile's numbers over contiguous (times, trajectories) slabs built from the
+        # blocks, without a second copy of all rows: the order statistics of each sample time
+        # by one bracketed pass (samples.slab_quantiles; exact, 2.6x faster than numpy's
+        # selection on the Fig. 3(d) energies) and numpy's interpolation -- bitwise
+        # numpy.quantile over axis 0 of the (N, S) array (tested). The slabs are independent
+        # and release the GIL, so they run on threads: the same numbers for any thread count.
+        from ..integrators.samples import slab_quantiles  # compiled: loaded when used
+
         n_times = acc[0].shape[1]
         out = np.empty((len(QUANTILES), n_times))
-        slab = np.empty((min(self.SLAB, n_times), self.total))
-        for j in range(0, n_times, self.SLAB):
+
+        def slab(j: int) -> None:
             jj = min(n_times, j + self.SLAB)
-            s, lo = slab[: jj - j], 0
+            s, lo = np.empty((jj - j, self.total)), 0
             for rows in acc:
-                s[:, lo : lo + rows.shape[0]] = rows[:, j:jj].T
+                # assigned through the transposed target, numpy copies along the rows'
+                # memory (2.6x faster than assigning rows.T, which strides through pages)
+                s[:, lo : lo + rows.shape[0]].T[...] = rows[:, j:jj]
                 lo += rows.shape[0]
-            out[:, j:jj] = np.quantile(s, QUANTILES, axis=1)
+            out[:, j:jj] = slab_quantiles(s, QUANTILES)
+
+        starts = range(0, n_times, self.SLAB)
+        threads = min(len(starts), _threads())
+        if threads > 1:
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(slab, starts))
+        else:
+            for j in starts:
+                slab(j)
         return {"quantile": out}
+
+
+def _threads() -> int:
+    """Threads of the quantile pass: the CPUs this process may use (at most 8)."""
+    try:
+        return max(1, min(8, len(os.sched_getaffinity(0))))
+    except AttributeError:  # not on Linux
+        return max(1, min(8, os.cpu_count() or 1))
