@@ -1,6 +1,6 @@
 """Issue 15: the cost of the on-the-fly reductions, side by side with the kernel alone.
 
-    python benchmarks/bench_outputs.py [--quick]
+    python benchmarks/bench_outputs.py [--quick] [--repeat K]
 
 One invocation measures, each in a fresh child process (so that peak memory is its own):
 
@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 
 QUICK = "--quick" in sys.argv
+#: kernel/run pairs, alternated (``--repeat K``)
+REPEAT = int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 1
 CORES = len(os.sched_getaffinity(0))
 N, DURATION_MS = (1200, 8) if QUICK else (12000, 80)
 
@@ -126,8 +128,22 @@ def main() -> None:
         print(json.dumps(out))
         return
     load0 = os.getloadavg()
-    kernel, run, scipy_ = _child("kernel"), _child("run"), _child("scipy")
+    pairs = []
+    for _ in range(REPEAT):  # kernel and run alternated: contention hits both alike
+        pairs.append((_child("kernel"), _child("run"), os.getloadavg()[0]))
+    scipy_ = _child("scipy")
     load1 = os.getloadavg()
+    if REPEAT > 1:
+        print("| pair | kernel wall / CPU (s) | run wall / CPU (s) | ratio wall / CPU | load |")
+        print("|---|---|---|---|---|")
+        for i, (k, r, load) in enumerate(pairs, 1):
+            print(
+                f"| {i} | {k['wall']:.1f} / {k['cpu']:.1f} | {r['wall']:.1f} / {r['cpu']:.1f} | "
+                f"{r['wall'] / k['wall']:.3f} / {r['cpu'] / k['cpu']:.3f} | {load:.2f} |"
+            )
+        print()
+    # the table below: the pair with the smallest kernel wall time (the least disturbed)
+    kernel, run, _ = min(pairs, key=lambda p: p[0]["wall"])
     traj_ms = N * DURATION_MS
     print(
         f"machine: {CORES} cores, {os.uname().machine}, python {sys.version.split()[0]}; "
