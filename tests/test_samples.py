@@ -48,3 +48,23 @@ def test_no_feedback_counts_nothing():
         n[:, None], L[:, None], inertia_perp=s.inertia_perp, depth=s.depth, ellipticity=0.0
     )
     assert e.shape == (5, 1) and np.all(clips == 0)
+
+
+def test_small_page_arrays_are_plain_writable_float_arrays():
+    """empty_small_pages: the kept energies' buffer is an ordinary float64 array (writable, its
+    own memory, picklable), small ones plain numpy.empty."""
+    import pickle
+
+    from nanorotor.integrators.samples import empty_small_pages
+
+    big = empty_small_pages((64, 8193))  # 4.2 MB: a mapping of its own
+    small = empty_small_pages((3, 4))
+    for a, shape in ((big, (64, 8193)), (small, (3, 4))):
+        assert a.shape == shape and a.dtype == np.float64 and a.flags.writeable
+        a[...] = 1.5
+        assert a.flags.c_contiguous and float(a.sum()) == 1.5 * a.size
+    other = empty_small_pages((64, 8193))
+    other[...] = 0.0
+    assert not np.shares_memory(big, other) and float(big.sum()) == 1.5 * big.size
+    back = pickle.loads(pickle.dumps(big))
+    assert np.array_equal(back, big)

@@ -8,6 +8,9 @@ check both against the numpy versions.
 
 from __future__ import annotations
 
+import math
+import mmap
+
 import numpy as np
 import scipy.constants as sc
 from numba import njit, prange
@@ -16,7 +19,33 @@ from ..feedback.compiled import g_signal, kernel_form
 from ..feedback.signals import MeasuredSignal, parse_signal
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 
-__all__ = ["energy_and_clips", "welford_columns", "slab_quantiles"]
+__all__ = ["energy_and_clips", "welford_columns", "slab_quantiles", "empty_small_pages"]
+
+#: arrays from this many bytes get memory of their own with small pages (empty_small_pages)
+_SMALL_PAGES_FROM = 1 << 22
+
+
+def empty_small_pages(shape: tuple[int, ...]) -> np.ndarray:
+    """``numpy.empty(shape)`` (float64), for an array that is kept: from 4 MiB on, in an
+    anonymous mapping of its own advised against transparent huge pages (Linux).
+
+    numpy advises huge pages for large arrays; where the kernel then compacts memory on the
+    first touch it is slow: on this project's 2-core VM (THP "madvise", defrag "madvise")
+    16 MiB arrays that are kept took 34 ms to touch first against 6.2 ms with small pages
+    (median of 47), and the energy pass of a 256 x 8,001 chunk in a reducing run 39-48 ms
+    against 27 ms with this function. Freed arrays are reused by the allocator and do not pay
+    it again; the reductions keep every chunk's energies, so each chunk paid it. Elsewhere
+    (no madvise, not Linux) plain ``numpy.empty``."""
+    nbytes = 8 * math.prod(shape)
+    advice = getattr(mmap, "MADV_NOHUGEPAGE", None)
+    if nbytes < _SMALL_PAGES_FROM or advice is None:
+        return np.empty(shape)
+    region = mmap.mmap(-1, nbytes)
+    try:
+        region.madvise(advice)
+    except OSError:
+        pass
+    return np.frombuffer(region, dtype=np.float64).reshape(shape)
 
 
 @njit(cache=True, parallel=True)
@@ -71,7 +100,7 @@ def energy_and_clips(
     w, det, active = kernel_form(parse_signal(signal) if isinstance(signal, str) else signal)
     chir2 = np.zeros(S) if chi_r2 is None else np.ascontiguousarray(chi_r2, dtype=np.float64)
     c2, s2 = np.cos(ellipticity) ** 2, np.sin(ellipticity) ** 2
-    out_e = np.empty((N, S))
+    out_e = empty_small_pages((N, S))  # kept by the reductions: cheap first touch
     out_clip = np.zeros(N, dtype=np.int64)
     _energy_clips(
         n,
