@@ -16,6 +16,7 @@ from nanorotor.integrators.compositions import COMPOSITIONS, DEFAULT_COMPOSITION
 from nanorotor.integrators.fast import integrate_vector
 from nanorotor.integrators.fast_rigid import (
     BALANCED,
+    EXACT,
     KINETIC_SPLITTINGS,
     drift_plan,
     drift_sequence,
@@ -157,6 +158,21 @@ def test_default_method_matches_reference(signal, chi, schedule, body, example, 
     if schedule:  # the schedule's chi = 1e10 cools
         eps = rg.energy(rotor, *ref)[0]
         assert eps[-1] < 0.5 * eps[0]
+
+
+@pytest.mark.parametrize("signal,chi,schedule,body", [CASES[0], CASES[5], CASES[6], CASES[7]])
+def test_exact_drift_matches_reference(signal, chi, schedule, body, example, tilted):
+    """kinetic="exact" (the drift is the exact free rotation, .rigid_exact) at the default method
+    and step vs DOP853 over 0.5 ms: the default's gates, energy within 1e-6 relative at every
+    sample, rotation-matrix entries within 1e-6."""
+    rotor = example if body == "example" else tilted
+    fb = rg.RigidFeedback(signal, chi, schedule)
+    q0, pi0 = rg.thermal_states(rotor, [3], 21, 300.0)
+    times = np.linspace(0.0, 5e-4, 26)
+    fast = integrate_rigid_fast(rotor, fb, q0, pi0, times, kinetic=EXACT)
+    ref = integrate_rigid(rotor, q0, pi0, times, fb)
+    de, dR = _errors(rotor, fast, ref)
+    assert de < 1e-6 and dR < 1e-6, (de, dR)
 
 
 def test_modulation_bound_converges(example):
@@ -312,9 +328,11 @@ def test_shot_noise_heating_rate(body, example, tilted):
 # --------------------------------------------------------------------------------------------
 
 
-def test_chunks_threads_and_continuation_are_bitwise(example):
+@pytest.mark.parametrize("kinetic", [None, EXACT])
+def test_chunks_threads_and_continuation_are_bitwise(example, kinetic):
     """Gas, shot noise and feedback: results are bitwise the same for any chunking of the
-    ensemble, for 1 or 2 threads, and when a run is continued from its last sample."""
+    ensemble, for 1 or 2 threads, and when a run is continued from its last sample (default
+    and exact drift)."""
     N = 70
     fb = rg.RigidFeedback("xi+eta+zeta", 1e8)
     nz = RigidNoise(gas_damping=(1e3, 2e3, 3e3), wavelength=1550e-9)
@@ -331,6 +349,7 @@ def test_chunks_threads_and_continuation_are_bitwise(example):
             noise=nz,
             rng_state=noise_rng_states(9, idx),
             workers=workers,
+            kinetic=kinetic,
         )
 
     whole = run(np.arange(N), times, q0, pi0, 2)
@@ -340,7 +359,7 @@ def test_chunks_threads_and_continuation_are_bitwise(example):
         assert np.array_equal(whole[k], one[k])
         assert np.array_equal(whole[k], np.concatenate([p[k] for p in parts]))
     rng = noise_rng_states(9, np.arange(N))
-    kw = dict(noise=nz, workers=2)
+    kw = dict(noise=nz, workers=2, kinetic=kinetic)
     a = integrate_rigid_fast(example, fb, q0, pi0, times[:4], rng_state=rng, **kw)
     b = integrate_rigid_fast(example, fb, a[0][:, -1], a[1][:, -1], times[3:], rng_state=rng, **kw)
     # the same steps and random numbers; dt from the sliced times may differ in the last bit
@@ -349,13 +368,14 @@ def test_chunks_threads_and_continuation_are_bitwise(example):
 
 
 def test_every_kinetic_splitting_runs_and_converges(example):
-    """Each named kinetic splitting is consistent: at 40 steps per period it agrees with DOP853
-    over 50 us to within its order (the default to 1e-9)."""
+    """Each named kinetic splitting, and the exact drift, is consistent: at 40 steps per period it
+    agrees with DOP853 over 50 us to within its order (the default and the exact drift to
+    1e-9)."""
     q0, pi0 = rg.thermal_states(example, [1], 3, 300.0)
     times = np.linspace(0.0, 5e-5, 3)
     ref = integrate_rigid(example, q0, pi0, times)
-    for name in (*KINETIC_SPLITTINGS, BALANCED):
+    for name in (*KINETIC_SPLITTINGS, BALANCED, EXACT):
         out = integrate_rigid_fast(example, None, q0, pi0, times, steps_per_period=40, kinetic=name)
         de, dR = _errors(example, out, ref)
-        fourth = name in ("casimir-yoshida-4", BALANCED)
+        fourth = name in ("casimir-yoshida-4", BALANCED, EXACT)
         assert dR < (1e-9 if fourth else 1e-5), (name, de, dR)

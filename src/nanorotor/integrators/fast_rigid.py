@@ -43,6 +43,7 @@ __all__ = [
     "drift_sequence",
     "drift_plan",
     "BALANCED",
+    "EXACT",
 ]
 
 _CBRT2 = 2.0 ** (1.0 / 3.0)
@@ -62,6 +63,9 @@ KINETIC_SPLITTINGS: dict[str, tuple[bool, tuple[float, ...]]] = {
 #: Strang in every drift, the composition's largest drifts a triple jump that cancels the sum of
 #: the cubes of all the step's pieces (FSAL compositions; otherwise casimir-yoshida-4)
 BALANCED = "casimir-balanced"
+#: the exact free rotation of the asymmetric top (.rigid_exact: Jacobi elliptic functions and the
+#: rotation about the fixed lab angular momentum), no splitting of T
+EXACT = "exact"
 DEFAULT_KINETIC = BALANCED
 
 
@@ -80,7 +84,8 @@ def drift_sequence(
     name = "casimir-yoshida-4" if kinetic in (None, BALANCED) else kinetic
     if name not in KINETIC_SPLITTINGS:
         raise ValueError(
-            f"kinetic must be one of {', '.join(KINETIC_SPLITTINGS)}, {BALANCED}; got {kinetic!r}"
+            f"kinetic must be one of {', '.join(KINETIC_SPLITTINGS)}, {BALANCED}, {EXACT}; "
+            f"got {kinetic!r}"
         )
     casimir, named = KINETIC_SPLITTINGS[name]
     weights = named if weights is None else weights
@@ -134,9 +139,17 @@ def drift_plan(
     of a step vanishes: the O(h^3) error of the remainder splitting (tau^3 E3 per piece, added
     up at leading order) then cancels over the step, and the method stays symmetric (O(h^5)
     next), at fewer rotations than a triple jump in every drift. Needs an FSAL composition (no
-    merged drifts); otherwise casimir-yoshida-4 is used."""
+    merged drifts); otherwise casimir-yoshida-4 is used. ``exact``: no axis rotations (the kernel
+    applies .rigid_exact.free_rotation in each drift; 1/I_r = 0)."""
     a = np.array(method.drift)
     name = DEFAULT_KINETIC if kinetic is None else kinetic
+    if name == EXACT:
+        return (
+            0.0,
+            np.zeros((a.size, 1), dtype=np.int64),
+            np.zeros((a.size, 1)),
+            np.zeros(a.size, dtype=np.int64),
+        )
     rows: list[tuple[np.ndarray, np.ndarray]] = []
     if name == BALANCED and method.fsal:
         inv_r, axes, cf = drift_sequence(rotor, "casimir-strang")
@@ -259,6 +272,8 @@ def rigid_kernel_parameters(
         rot_axis=axes,
         rot_coef=cf,
         rot_len=lens,
+        exact=int(kinetic == EXACT),
+        inertia=np.ascontiguousarray(rotor.inertia, dtype=np.float64),
         m_lo=float(max(0.0, m_lo)),
         m_hi=float(m_hi),
         noise=int(nz.active),

@@ -8,7 +8,8 @@ momentum pi (docs/rigid_body.md Eqs. R3-R4)::
 
 A step is a composition (nanorotor.integrators.compositions, the symmetric top's table) of the
 drift (free rigid body, .rigid_flows: a Casimir rotation about pi and symmetrically composed
-rotations about body axes) and the exact torque kick at fixed q. As in the symmetric top's kernel
+rotations about body axes; or, kinetic="exact", the exact free rotation of .rigid_exact, one
+lane at a time) and the exact torque kick at fixed q. As in the symmetric top's kernel
 (.kernel): a step ending with a drift has it merged into the next leading drift, FSAL methods merge
 the last kick of a step into the next first kick (not at sample ends, across a chi breakpoint, or
 with noise), and the noise (.rigid_kernel's Ornstein-Uhlenbeck and shot-noise step, per body axis)
@@ -30,6 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
+from .rigid_exact import free_rotation
 from .rigid_flows import (
     SERIES_P2,
     cos_sinc,
@@ -70,6 +72,8 @@ class RigidKernelParameters(NamedTuple):
     rot_axis: np.ndarray  #: (drifts, K) int64: body axes of each drift's axis rotations, in order
     rot_coef: np.ndarray  #: (drifts, K): their half-angle rates, b = rot_coef * pi_axis * tau
     rot_len: np.ndarray  #: (drifts,) int64: how many of the K entries each drift uses
+    exact: int  #: 1: the drift is the exact free rotation (.rigid_exact), rot_* unused
+    inertia: np.ndarray  #: (I_x, I_y, I_z) (kg m^2), for the exact drift
     m_lo: float  #: lower bound of the modulation
     m_hi: float  #: upper bound of the modulation
     noise: int  #: 1 if gas or shot noise is on
@@ -421,6 +425,10 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
     rot_axis = p.rot_axis
     rot_coef = p.rot_coef
     rot_len = p.rot_len
+    exact = p.exact != 0
+    I0 = p.inertia[0]
+    I1 = p.inertia[1]
+    I2 = p.inertia[2]
     m_lo = p.m_lo
     m_hi = p.m_hi
     noise = p.noise
@@ -513,7 +521,12 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                     else:
                         pend = a[ns]
                         break
-                    if tau != 0.0:
+                    if tau != 0.0 and exact:
+                        for l in range(W):  # per lane, no reductions: bitwise per lane
+                            qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = free_rotation(
+                                qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l], tau, I0, I1, I2
+                            )
+                    elif tau != 0.0:
                         _drift_block(
                             S,
                             C,
