@@ -106,6 +106,15 @@ def test_ellipj_matches_mpmath_and_scipy():
 # --------------------------------------------------------------------------------------------
 
 
+def _scipy_m(I, p):
+    """The parameter m of the orbit through p."""
+    I = np.asarray(I, dtype=float)
+    L2, T2 = p @ p, p @ (p / I)
+    lo, j, hi = np.argsort(I)
+    k, i = (hi, lo) if L2 - T2 * I[j] >= 0 else (lo, hi)
+    return (I[j] - I[i]) * (T2 * I[k] - L2) / ((I[k] - I[j]) * (L2 - T2 * I[i]))
+
+
 def _scipy_jacobi(I, p):
     """pi(t) by Jacobi's solution with scipy.special.ellipj, the initial argument by
     ellipkinc (an independent route: no addition theorem), and the reference axis k."""
@@ -156,6 +165,34 @@ def test_momentum_and_rate_integral_match_scipy_route():
         assert abs(J - ref) < 1e-12 * abs(ref), (n, J, ref)
         regimes.add(_regime(I, p) > 0)
     assert regimes == {True, False}
+
+
+def test_rate_integral_rules_reach_rounding():
+    """The three quadrature rules of J (3 nodes for |omega h| <= 0.02, 4 up to 0.05, 8-node panels
+    beyond) against 20-node Gauss-Legendre panels of length 0.1 in omega t of the same integrand,
+    pi_k(t) from free_rotation itself (checked above and against DOP853): within 2e-15 relative,
+    near the separatrix too."""
+    rng = np.random.default_rng(13)
+    x, w = np.polynomial.legendre.leggauss(20)
+    for n in range(30):
+        I = rng.uniform(0.3, 1.0, 3)
+        p = rng.normal(size=3)
+        if n % 2:
+            p = _separatrix_momentum(I, p, rng.choice([1e-2, 1e-6, -1e-6]))
+        _, k, period = _scipy_jacobi(I, p)
+        om = 4 * ellipk(_scipy_m(I, p)) / period
+        L = float(np.linalg.norm(p))
+        q0 = [1.0, 0.0, 0.0, 0.0]
+        for v in (0.015, 0.04, rng.uniform(0.06, 8.0)):
+            h = v / om
+            M = int(np.ceil(v / 0.1))
+            t = (np.arange(M)[:, None] + 0.5 * (1 + x)) * h / M
+            f = np.array(
+                [[1.0 / (1.0 + abs(_flow(q0, p, tt, I)[4 + k]) / L) for tt in row] for row in t]
+            )
+            ref = 0.5 * h / M * np.sum(f * w)
+            J = free_rotation_rate_integral(*p, h, *I)[2]
+            assert abs(J - ref) < 2e-15 * ref, (n, v, J, ref)
 
 
 # --------------------------------------------------------------------------------------------

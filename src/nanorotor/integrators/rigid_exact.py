@@ -39,14 +39,17 @@ q(h) = q(0) (x) a(0)* (x) (cos psi/2, sin psi/2 e) (x) a(h), a(pi) = (L + |pi_k|
 1 + |pi_k|/L >= 1: no singularity on the whole orbit, the separatrix included.
 int_0^h dt / (1 + |pi_k(t)| / L) is an incomplete elliptic integral of the third kind (in the
 amplitude of w). It is evaluated here by Gauss-Legendre quadrature of the rate over the interval,
-not by Carlson's R_J: the integrand is bounded, analytic, periodic in w with period 2K(m), and its
-singularities lie at least K'(m) >= pi/2 off the real w axis, so a few nodes reach rounding; the
+not by Carlson's R_J: the integrand is bounded (in [1/2, 1]), analytic and periodic in w with
+period 2K(m), so over a short interval a few nodes reach rounding (the node counts below are
+checked numerically, not derived from a bound on the singularities off the real axis); the
 nodes reuse the addition theorem (one sn, cn, dn per node), and no unwrapping of the amplitude
 over periods or branch choices (needed for Pi(n; phi | m) from R_F and R_J) arise. Rules: for
-|omega h| <= ``SERIES_U`` four nodes (error ~ (|omega h| / (2 pi))^8 relative, < 1e-17), with the
-Maclaurin series of sn, cn, dn; otherwise panels of length <= ``PANEL`` in w with eight nodes
-each (< 1e-15 relative; tests/test_rigid_exact.py against scipy's quad), with the descending
-Landen transformation (AGM) for sn, cn, dn.
+|omega h| <= ``GL3_U`` three nodes, up to ``SERIES_U`` four (at most 7e-16 and 5e-16 relative,
+the rounding floor, over random bodies and momenta near and away from the separatrix against a
+20-node rule), with the Maclaurin series of sn, cn, dn; otherwise panels of length <= ``PANEL``
+in w with eight nodes each (at most 7e-16 relative against 20-node panels of length 0.1, and
+1e-12 against scipy's quad of the scipy.special route in tests/test_rigid_exact.py, quad's own
+tolerance), with the descending Landen transformation (AGM) for sn, cn, dn.
 
 Two equal moments: the exact free symmetric top (the Casimir rotation |pi|^2 / (2 I_r) and one
 rotation about the distinct axis, nanorotor.integrators.rigid_flows); three: the Casimir part only.
@@ -74,11 +77,16 @@ __all__ = [
 
 #: |u| up to which sn, cn, dn use their Maclaurin series (truncation < 1e-19)
 SERIES_U = 0.05
+#: |omega h| up to which three nodes are used (four up to SERIES_U)
+GL3_U = 0.02
 #: panel length in the elliptic argument w of the general quadrature rule
 PANEL = 0.5
 
+_X3, _W3 = np.polynomial.legendre.leggauss(3)
 _X4, _W4 = np.polynomial.legendre.leggauss(4)
 _X8, _W8 = np.polynomial.legendre.leggauss(8)
+GL3_X = tuple(float(v) for v in _X3)
+GL3_W = tuple(float(v) for v in _W3)
 GL4_X = tuple(float(v) for v in _X4)
 GL4_W = tuple(float(v) for v in _W4)
 GL8_X = tuple(float(v) for v in _X8)
@@ -91,30 +99,47 @@ GL8_W = tuple(float(v) for v in _W8)
 
 
 @njit(cache=True)
-def ellipj_series(u, m):
-    """(sn, cn, dn)(u | m) by their Maclaurin series through u^11 (sn) and u^10 (cn, dn)
-    (Abramowitz & Stegun 16.22; the next terms are < 1e-19 for |u| <= SERIES_U, 0 <= m <= 1)."""
-    u2 = u * u
+def series_coefficients(m):
+    """The Maclaurin coefficients of sn, cn, dn in u (Abramowitz & Stegun 16.22), as
+    (s3, s5, s7, s9, s11, c4, c6, c8, c10, d2, d4, d6, d8, d10): sn = u - s3 u^3 + s5 u^5 - ...,
+    cn = 1 - u^2/2 + c4 u^4 - ..., dn = 1 - d2 u^2 + d4 u^4 - ..."""
     m2 = m * m
     m3 = m2 * m
     m4 = m3 * m
-    s3 = (1.0 + m) / 6.0
-    s5 = (1.0 + 14.0 * m + m2) / 120.0
-    s7 = (1.0 + 135.0 * m + 135.0 * m2 + m3) / 5040.0
-    s9 = (1.0 + 1228.0 * m + 5478.0 * m2 + 1228.0 * m3 + m4) / 362880.0
-    s11 = (1.0 + 11069.0 * m + 165826.0 * m2 + 165826.0 * m3 + 11069.0 * m4 + m4 * m) / 39916800.0
-    c4 = (1.0 + 4.0 * m) / 24.0
-    c6 = (1.0 + 44.0 * m + 16.0 * m2) / 720.0
-    c8 = (1.0 + 408.0 * m + 912.0 * m2 + 64.0 * m3) / 40320.0
-    c10 = (1.0 + 3688.0 * m + 30768.0 * m2 + 15808.0 * m3 + 256.0 * m4) / 3628800.0
-    d4 = m * (4.0 + m) / 24.0
-    d6 = m * (16.0 + 44.0 * m + m2) / 720.0
-    d8 = m * (64.0 + 912.0 * m + 408.0 * m2 + m3) / 40320.0
-    d10 = m * (256.0 + 15808.0 * m + 30768.0 * m2 + 3688.0 * m3 + m4) / 3628800.0
+    return (
+        (1.0 + m) / 6.0,
+        (1.0 + 14.0 * m + m2) / 120.0,
+        (1.0 + 135.0 * m + 135.0 * m2 + m3) / 5040.0,
+        (1.0 + 1228.0 * m + 5478.0 * m2 + 1228.0 * m3 + m4) / 362880.0,
+        (1.0 + 11069.0 * m + 165826.0 * m2 + 165826.0 * m3 + 11069.0 * m4 + m4 * m) / 39916800.0,
+        (1.0 + 4.0 * m) / 24.0,
+        (1.0 + 44.0 * m + 16.0 * m2) / 720.0,
+        (1.0 + 408.0 * m + 912.0 * m2 + 64.0 * m3) / 40320.0,
+        (1.0 + 3688.0 * m + 30768.0 * m2 + 15808.0 * m3 + 256.0 * m4) / 3628800.0,
+        0.5 * m,
+        m * (4.0 + m) / 24.0,
+        m * (16.0 + 44.0 * m + m2) / 720.0,
+        m * (64.0 + 912.0 * m + 408.0 * m2 + m3) / 40320.0,
+        m * (256.0 + 15808.0 * m + 30768.0 * m2 + 3688.0 * m3 + m4) / 3628800.0,
+    )
+
+
+@njit(cache=True)
+def series_eval(u, cf):
+    """(sn, cn, dn)(u | m) from :func:`series_coefficients` (m)."""
+    u2 = u * u
+    s3, s5, s7, s9, s11, c4, c6, c8, c10, d2, d4, d6, d8, d10 = cf
     sn = u * (1.0 - u2 * (s3 - u2 * (s5 - u2 * (s7 - u2 * (s9 - u2 * s11)))))
     cn = 1.0 - u2 * (0.5 - u2 * (c4 - u2 * (c6 - u2 * (c8 - u2 * c10))))
-    dn = 1.0 - u2 * (0.5 * m - u2 * (d4 - u2 * (d6 - u2 * (d8 - u2 * d10))))
+    dn = 1.0 - u2 * (d2 - u2 * (d4 - u2 * (d6 - u2 * (d8 - u2 * d10))))
     return sn, cn, dn
+
+
+@njit(cache=True)
+def ellipj_series(u, m):
+    """(sn, cn, dn)(u | m) by their Maclaurin series through u^11 (sn) and u^10 (cn, dn)
+    (Abramowitz & Stegun 16.22; the next terms are < 1e-19 for |u| <= SERIES_U, 0 <= m <= 1)."""
+    return series_eval(u, series_coefficients(m))
 
 
 @njit(cache=True)
@@ -222,15 +247,23 @@ def _den(S, C, m, mc, q, sh2, ch2):
 
 
 @njit(cache=True)
-def _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2):
-    """int_0^h dt / (1 + |pi_k(t)| / L) by Gauss-Legendre quadrature (module docstring)."""
+def _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2, cf):
+    """int_0^h dt / (1 + |pi_k(t)| / L) by Gauss-Legendre quadrature (module docstring; cf: the
+    series coefficients of m, used for |omega h| <= SERIES_U)."""
     v = om * h
     g = Ak * mA2 / rho * pj * pi_
     q = mA2 * pj * pj
     total = 0.0
+    if abs(v) <= GL3_U:
+        for n in range(3):
+            sn, cn, dn = series_eval(0.5 * v * (1.0 + GL3_X[n]), cf)
+            S = sj * sn
+            d = _den(S, cn, m, mc, q, sh2, ch2)
+            total += GL3_W[n] * (L * d / (L * d + apk * dn - g * S * cn))
+        return 0.5 * h * total
     if abs(v) <= SERIES_U:
         for n in range(4):
-            sn, cn, dn = ellipj_series(0.5 * v * (1.0 + GL4_X[n]), m)
+            sn, cn, dn = series_eval(0.5 * v * (1.0 + GL4_X[n]), cf)
             S = sj * sn
             d = _den(S, cn, m, mc, q, sh2, ch2)
             total += GL4_W[n] * (L * d / (L * d + apk * dn - g * S * cn))
@@ -277,7 +310,8 @@ def free_rotation_rate_integral(p0, p1, p2, h, I0, I1, I2):
         I0 if k == 0 else (I1 if k == 1 else I2),
         X,
     )
-    J = _rate_integral(p[i], p[j], abs(p[k]), L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2)
+    cf = series_coefficients(m)
+    J = _rate_integral(p[i], p[j], abs(p[k]), L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2, cf)
     return k, sk, J
 
 
@@ -366,7 +400,12 @@ def free_rotation(w, x, y, z, p0, p1, p2, h, I0, I1, I2):
     Ik = I[k]
     L = math.sqrt(L2)
     # pi(h): the addition theorem with (sn, cn, dn)(omega h | m)
-    sn, cn, dn = ellipj(om * h, m, mc)
+    cf = series_coefficients(m)
+    v = om * h
+    if abs(v) <= SERIES_U:
+        sn, cn, dn = series_eval(v, cf)
+    else:
+        sn, cn, dn = ellipj_landen(v, m, mc)
     S = sj * sn
     sh2, ch2 = _sn_cn_squared(pi_, pj, m, I[i], I[j], Ik, X)
     d = _den(S, cn, m, mc, mA2 * pj * pj, sh2, ch2)
@@ -382,7 +421,7 @@ def free_rotation(w, x, y, z, p0, p1, p2, h, I0, I1, I2):
     n1 = ni if i == 1 else (nj if j == 1 else nk)
     n2 = ni if i == 2 else (nj if j == 2 else nk)
     # q(h) = q (x) a(0)* (x) (cos psi/2, sin psi/2 sigma_k e_k) (x) a(h)
-    J = _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2)
+    J = _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2, cf)
     psi = L * h / Ik - X / (Ik * L) * J
     hp = 0.5 * psi
     c, s = cos_sinc(hp * hp)
