@@ -1,16 +1,22 @@
 """Accuracy and cost of the general rigid body's fast engine, beside the symmetric top.
 
-    python benchmarks/bench_rigid.py [N_speed] [N_accuracy]
+    python benchmarks/bench_rigid.py [N_speed] [N_accuracy] [--kinetic-only]
 
-1. Kinetic splittings (the drift of the free asymmetric top, .rigid_flows): for each named
-   splitting at the default step, the worst relative energy error and rotation-matrix error
-   against DOP853 (rtol 1e-13) over 0.5 ms (N_accuracy thermal 300 K states of the issue's
-   example body, xi+eta+zeta at chi = 1e8), and the cost in ns per trajectory-step and per
-   trajectory-ms (N_speed states, 2 ms, one thread and all threads).
-2. Side by side, in one run: the asymmetric example body (default method) and the paper's
-   symmetric-top dumbbell on its own kernel (default method, Fig. 3(d) signal xi+eta, chi = 1e7,
-   theta = 4 pi/32), each with its accuracy against its reference route over 0.5 ms, and the
-   cost per trajectory-ms and per trajectory-period. The ratio is the issue's <= 2x criterion.
+1. Kinetic splittings (the drift of the free asymmetric top, .rigid_flows) and the exact free
+   rotation (kinetic="exact", .rigid_exact): for each at the default step, the worst relative
+   energy error and rotation-matrix error against DOP853 (rtol 1e-13) over 0.5 ms (N_accuracy
+   thermal 300 K states of the issue's example body, xi+eta+zeta at chi = 1e8), and the cost in
+   ns per trajectory-step and per trajectory-ms (N_speed states, 2 ms, one thread and all
+   threads). Then the default against the exact drift at other steps per period (accuracy and
+   one-thread cost, min(N_speed, 256) states), and for fast-spinning states (the same states
+   with pi scaled by 3, 10 and 30, no feedback, over 0.1 ms) at 13, 40 (and for the default 120)
+   steps per period, with their one-thread cost.
+   With one numba thread (NUMBA_NUM_THREADS=1) the all-threads column is not timed (nan).
+2. Side by side (skipped with --kinetic-only), in one run: the asymmetric example body (default
+   method) and the paper's symmetric-top dumbbell on its own kernel (default method, Fig. 3(d)
+   signal xi+eta, chi = 1e7, theta = 4 pi/32), each with its accuracy against its reference
+   route over 0.5 ms, and the cost per trajectory-ms and per trajectory-period. The ratio is the
+   issue's <= 2x criterion.
 
 Numba compile time is excluded (a tiny run first). Timings scatter on a shared machine: the
 script prints `uptime` before and after.
@@ -31,6 +37,7 @@ from nanorotor.integrators.fast import integrate_vector
 from nanorotor.integrators.fast_rigid import (
     BALANCED,
     DEFAULT_KINETIC,
+    EXACT,
     KINETIC_SPLITTINGS,
     integrate_rigid_fast,
     rigid_step,
@@ -81,8 +88,10 @@ def rigid_accuracy(rotor, fb, q0, pi0, ref, **kw):
 
 
 def main():
-    n_speed = int(sys.argv[1]) if len(sys.argv) > 1 else 1024
-    n_acc = int(sys.argv[2]) if len(sys.argv) > 2 else 4
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    kinetic_only = "--kinetic-only" in sys.argv
+    n_speed = int(args[0]) if len(args) > 0 else 1024
+    n_acc = int(args[1]) if len(args) > 1 else 4
     import numba
 
     threads = numba.config.NUMBA_NUM_THREADS
@@ -110,26 +119,91 @@ def main():
     from nanorotor.integrators.compositions import DEFAULT_COMPOSITION
     from nanorotor.integrators.fast_rigid import drift_plan
 
-    for name in (*KINETIC_SPLITTINGS, BALANCED):
+    for name in (*KINETIC_SPLITTINGS, BALANCED, EXACT):
         de, dR = rigid_accuracy(rotor, fb, q0, pi0, ref, kinetic=name)
         numba.set_num_threads(1)
         t1, _ = timed(
             lambda n=name: integrate_rigid_fast(rotor, fb, qs, ps, times_speed, kinetic=n)
         )
         numba.set_num_threads(threads)
-        ta, _ = timed(
-            lambda n=name: integrate_rigid_fast(rotor, fb, qs, ps, times_speed, kinetic=n)
-        )
+        ta = math.nan
+        if threads > 1:
+            ta, _ = timed(
+                lambda n=name: integrate_rigid_fast(rotor, fb, qs, ps, times_speed, kinetic=n)
+            )
         per_ms1 = t1 / (n_speed * T_SPEED * 1e3)
         per_msa = ta / (n_speed * T_SPEED * 1e3)
         lens = drift_plan(rotor, name, DEFAULT_COMPOSITION)[3]
         nrot = f"{lens[np.array(DEFAULT_COMPOSITION.drift) != 0].sum() / 10:.1f}"
+        nrot = "- (exact)" if name == EXACT else nrot
         mark = " (default)" if name == DEFAULT_KINETIC else ""
         print(
             f"| {name}{mark} | {nrot} | {de:.2g} | {dR:.2g} | {per_ms1 / steps_per_ms * 1e9:.0f} | "
             f"{per_ms1 * 1e6:.0f} | {per_msa * 1e6:.0f} |",
             flush=True,
         )
+
+    # ---- default vs exact drift at other steps per period (accuracy; one-thread cost)
+    n_spp = min(n_speed, 256)
+    print(f"\n(steps per period: cost for {n_spp} states x {T_SPEED * 1e3:g} ms, best of 2)")
+    print("| steps/period | kinetic | worst eps err | worst R err | us/traj-ms (1 thread) |")
+    print("|---|---|---|---|---|")
+    numba.set_num_threads(1)
+    for spp in (6, 8, 13, 20):
+        for name in (BALANCED, EXACT):
+            de, dR = rigid_accuracy(rotor, fb, q0, pi0, ref, kinetic=name, steps_per_period=spp)
+            t1, _ = timed(
+                lambda n=name, s=spp: integrate_rigid_fast(
+                    rotor, fb, qs[:n_spp], ps[:n_spp], times_speed, kinetic=n, steps_per_period=s
+                )
+            )
+            per_ms1 = t1 / (n_spp * T_SPEED * 1e3)
+            print(f"| {spp} | {name} | {de:.2g} | {dR:.2g} | {per_ms1 * 1e6:.0f} |", flush=True)
+    numba.set_num_threads(threads)
+
+    # ---- fast-spinning states: pi scaled (kinetic energy x scale^2), trap torque only (no
+    # feedback: with chi = 1e8 such states are cooled within 0.1 ms, a different test), 0.1 ms;
+    # cost for n_spp such states over 0.2 ms (lanes with large angles take the exact paths)
+    t_spin = np.linspace(0.0, 1e-4, 6)
+    t_cost = np.linspace(0.0, 2e-4, 3)
+    print(f"\n(fast-spinning: the same states, pi x scale, no feedback, over 0.1 ms; cost {n_spp})")
+    print(
+        "| pi scale | mean eps (K) | rotation angle per step at 13 (mean) | steps/period | "
+        "kinetic | worst eps err | worst R err | us/traj-ms (1 thread) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    numba.set_num_threads(1)
+    for scale in (3.0, 10.0, 30.0):
+        ref_s = integrate_rigid(rotor, q0, scale * pi0, t_spin, None)
+        e_ref = rg.energy(rotor, *ref_s)
+        ang = float(np.mean(np.linalg.norm(scale * pi0 / rotor.inertia, axis=1)) * dt)
+        for spp, name in (
+            (13, BALANCED),
+            (13, EXACT),
+            (40, BALANCED),
+            (40, EXACT),
+            (120, BALANCED),
+        ):
+            q, pi = integrate_rigid_fast(
+                rotor, None, q0, scale * pi0, t_spin, kinetic=name, steps_per_period=spp
+            )
+            de = float(np.max(np.abs(rg.energy(rotor, q, pi) - e_ref) / e_ref))
+            dR = float(np.max(np.abs(rg.rotation_matrix(q) - rg.rotation_matrix(ref_s[0]))))
+            t1, _ = timed(
+                lambda n=name, s=spp, c=scale: integrate_rigid_fast(
+                    rotor, None, qs[:n_spp], c * ps[:n_spp], t_cost, kinetic=n, steps_per_period=s
+                )
+            )
+            per_ms1 = t1 / (n_spp * (t_cost[-1] - t_cost[0]) * 1e3)
+            print(
+                f"| {scale:g} | {np.mean(e_ref[:, 0]):.3g} | {ang:.2g} rad | {spp} | {name} | "
+                f"{de:.2g} | {dR:.2g} | {per_ms1 * 1e6:.0f} |",
+                flush=True,
+            )
+    numba.set_num_threads(threads)
+    if kinetic_only:
+        print(uptime())
+        return
 
     # ---- side by side: the symmetric top on its own kernel
     theta = 4 * math.pi / 32
