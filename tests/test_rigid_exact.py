@@ -19,10 +19,12 @@ from scipy.special import ellipk, ellipkinc
 
 from nanorotor.integrators.rigid_exact import (
     SERIES_U,
+    canonical_frame,
     ellipj,
     ellipj_landen,
     ellipj_series,
     free_rotation,
+    free_rotation_block,
     free_rotation_rate_integral,
 )
 
@@ -332,3 +334,37 @@ def test_equal_and_nearly_equal_moments():
             got = _flow(q, p, 3.0, I)
             ref = _dop853(q, p, 3.0, I)
             assert np.max(np.abs(got - ref) / np.r_[1, 1, 1, 1, [np.linalg.norm(p)] * 3]) < 1e-10
+
+
+def test_lane_block_is_the_scalar_flow():
+    """free_rotation_block (the kernel's lane-blocked form, in the canonical frame of each of the
+    6 orderings of the moments) equals free_rotation to 2e-15 on every lane it does not flag, and
+    flags exactly the lanes outside its series range (|omega tau| > 0.05) or with pi = 0."""
+    rng = np.random.default_rng(17)
+    for order in [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)]:
+        I = np.array([1.0, 0.8, 0.3])[list(order)]
+        lo, mid, hi, sgn, cs = canonical_frame(I)
+        W = 64
+        q = rng.normal(size=(W, 4))
+        q /= np.linalg.norm(q, axis=1)[:, None]
+        p = rng.normal(size=(W, 3))
+        p[::5] *= 20.0  # out of the series range
+        p[3] = 0.0
+        p[7] = [0.0, 1.0, 0.0]  # pure rotations, the middle axis included
+        p[8] = [0.0, 0.0, -1.0]
+        tau = 0.02
+        Q = [q[:, 0].copy()] + [q[:, 1 + a].copy() for a in (lo, mid, hi)]
+        P = [p[:, a].copy() for a in (lo, mid, hi)]
+        fl = np.zeros(W)
+        free_rotation_block(*Q, *P, sgn, tau, cs, fl)
+        got = np.empty((W, 7))
+        got[:, 0] = Q[0]
+        for n, a in enumerate((lo, mid, hi)):
+            got[:, 1 + a] = Q[1 + n]
+            got[:, 4 + a] = P[n]
+        assert fl[3] == 1.0 and np.all(fl[::5] == 1.0)
+        assert np.sum(fl == 0.0) > W // 2
+        for n in np.flatnonzero(fl == 0.0):
+            ref = _flow(q[n], p[n], tau, I)
+            scale = np.r_[1, 1, 1, 1, [np.linalg.norm(p[n])] * 3]
+            assert np.max(np.abs(got[n] - ref) / scale) < 2e-15, (order, n, got[n] - ref)

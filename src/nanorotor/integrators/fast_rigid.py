@@ -230,6 +230,7 @@ def rigid_kernel_parameters(
     kinetic: str | None = None,
 ):
     """The kernel's parameter record (.rigid_kernel.RigidKernelParameters)."""
+    from .rigid_exact import canonical_frame
     from .rigid_kernel import RigidKernelParameters
 
     fb = feedback if feedback is not None else RigidFeedback()
@@ -242,6 +243,8 @@ def rigid_kernel_parameters(
     al = rotor.polarizability_tensor
     wx, wy = rotor.field_weights
     inv_r, axes, cf, lens = drift_plan(rotor, kinetic, method)
+    frame = canonical_frame(rotor.inertia) if kinetic == EXACT else None
+    exact = 0 if kinetic != EXACT else (2 if frame is not None else 1)
     nz = noise if noise is not None else RigidNoise()
     kT = sc.k * nz.gas_temperature
 
@@ -272,8 +275,11 @@ def rigid_kernel_parameters(
         rot_axis=axes,
         rot_coef=cf,
         rot_len=lens,
-        exact=int(kinetic == EXACT),
+        exact=exact,
         inertia=np.ascontiguousarray(rotor.inertia, dtype=np.float64),
+        exact_perm=np.array(frame[:3] if frame else (0, 1, 2), dtype=np.int64),
+        exact_sgn=float(frame[3]) if frame else 1.0,
+        exact_cs=frame[4] if frame else np.zeros(26),
         m_lo=float(max(0.0, m_lo)),
         m_hi=float(m_hi),
         noise=int(nz.active),

@@ -63,7 +63,7 @@ import numpy as np
 from numba import njit
 
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
-from .rigid_flows import cos_sinc, rotate_about_axis, rotate_about_pi
+from .rigid_flows import cos_sinc, cos_sinc_series, rotate_about_axis, rotate_about_pi
 
 __all__ = [
     "SERIES_U",
@@ -98,7 +98,7 @@ GL8_W = tuple(float(v) for v in _W8)
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def series_coefficients(m):
     """The Maclaurin coefficients of sn, cn, dn in u (Abramowitz & Stegun 16.22), as
     (s3, s5, s7, s9, s11, c4, c6, c8, c10, d2, d4, d6, d8, d10): sn = u - s3 u^3 + s5 u^5 - ...,
@@ -124,7 +124,7 @@ def series_coefficients(m):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def series_eval(u, cf):
     """(sn, cn, dn)(u | m) from :func:`series_coefficients` (m)."""
     u2 = u * u
@@ -436,3 +436,197 @@ def free_rotation(w, x, y, z, p0, p1, p2, h, I0, I1, I2):
     r0, r1, r2, r3 = _qmul(r0, r1, r2, r3, b0, b1, b2, b3)
     w, x, y, z = _qmul(w, x, y, z, r0, r1, r2, r3)
     return w, x, y, z, n0, n1, n2
+
+
+# --------------------------------------------------------------------------------------------
+# the lane-blocked form (the kernel's drift): the same equations, branch-free per lane
+# --------------------------------------------------------------------------------------------
+
+
+def canonical_frame(inertia) -> tuple[int, int, int, float, np.ndarray] | None:
+    """(lo, mid, hi, sgn, constants) for :func:`free_rotation_block`, or None when two moments
+    are equal (the scalar :func:`free_rotation` is used then). The canonical body frame has the
+    axes (e_lo, e_mid, sgn e_hi) (sgn = -1 for an odd permutation: a proper rotation, so the free
+    flow is the same there, with the quaternion's vector part and pi mapped alike) and moments
+    I0 < I1 < I2; constants: the two regimes' coefficients (k = 2, i = 0 when L^2 >= 2T I1;
+    k = 0, i = 2 otherwise), each (I_i - I_k)/I_i, (I_j - I_k)/I_j, (I_j - I_i)/I_j,
+    (I_k - I_i)/I_k, (I_j - I_i)/(I_k - I_j), (I_k - I_i)/(I_k - I_j), I_k/(I_k - I_i),
+    (I_k - I_j)/(I_i I_j I_k), (I_j - I_i)/I_j, A_i/A_j, A_j/A_i, 1/I_k; then (I0 - I1)/I0,
+    (I2 - I1)/I2. sigma_j = sigma_k in both regimes of this frame."""
+    I = [float(v) for v in inertia]
+    lo, mid, hi = (int(v) for v in np.argsort(I, kind="stable"))
+    if not I[lo] < I[mid] < I[hi]:
+        return None
+    sgn = 1.0 if (lo, mid, hi) in ((0, 1, 2), (1, 2, 0), (2, 0, 1)) else -1.0
+    c = (I[lo], I[mid], I[hi])
+    out = []
+    for i, j, k in ((0, 1, 2), (2, 1, 0)):
+        Ii, Ij, Ik = c[i], c[j], c[k]
+        rho = math.sqrt(Ii * (Ij - Ik) / (Ij * (Ii - Ik)))
+        out += [
+            (Ii - Ik) / Ii,
+            (Ij - Ik) / Ij,
+            (Ij - Ii) / Ij,
+            (Ik - Ii) / Ik,
+            (Ij - Ii) / (Ik - Ij),
+            (Ik - Ii) / (Ik - Ij),
+            Ik / (Ik - Ii),
+            (Ik - Ij) / (Ii * Ij * Ik),
+            (Ij - Ii) / Ij,
+            rho,
+            1.0 / rho,
+            1.0 / Ik,
+        ]
+    out += [(c[0] - c[1]) / c[0], (c[2] - c[1]) / c[2]]
+    return lo, mid, hi, sgn, np.array(out)
+
+
+_FMV = {"contract", "nsz", "arcp"}  # as the kernel: no reassociation
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _sel(a, x, y):
+    return x if a else y
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _node(u, cf, sk, big, ch2, sh2, mc, q, L, apk, g):
+    """The rate 1 / (1 + |pi_k|/L) at elliptic argument offset u (free_rotation_block)."""
+    sn, cn, dn = series_eval(u, cf)
+    S = sk * sn
+    d = _sel(big, ch2 + sh2 * (cn * cn + mc * S * S), 1.0 - q * S * S)
+    return L * d / (L * d + apk * dn - g * S * cn)
+
+
+# error_model="numpy": a division by zero gives inf/nan (flagged, redone) instead of a raise, whose
+# checks would keep the loop from vectorising
+@njit(cache=True, fastmath=_FMV, error_model="numpy")
+def free_rotation_block(qw, qa, qb, qc, pa, pb, pc, sgn, tau, cs, fl):
+    """:func:`free_rotation` over tau for every lane of the arrays (the state in the body axes
+    lo, mid, hi of :func:`canonical_frame`, the hi components multiplied by sgn on the way in and
+    out), series path only, 4 quadrature nodes; fl[l] = 1 where the lane must be redone by
+    :func:`free_rotation` from a saved copy (|omega tau| > SERIES_U, |psi|/2 >= 1/4, pi = 0, a
+    non-positive denominator, or anything not finite), else 0. Branch-free per lane (selects):
+    the loop vectorises (AVX-512 here: 17 ns per lane and drift against 70-80 for the scalar
+    function, measured on 32 lanes of thermal states of the example body)."""
+    x0, x1, x2, x3 = GL4_X
+    w0, w1, w2, w3 = GL4_W
+    cz0 = cs[24]
+    cz2 = cs[25]
+    A0, A1, A2, A3, A4, A5, A6, A7, A8, A9, A10, A11 = (
+        cs[0], cs[1], cs[2], cs[3], cs[4], cs[5], cs[6], cs[7], cs[8], cs[9], cs[10], cs[11],
+    )  # fmt: skip
+    B0, B1, B2, B3, B4, B5, B6, B7, B8, B9, B10, B11 = (
+        cs[12], cs[13], cs[14], cs[15], cs[16], cs[17], cs[18], cs[19], cs[20], cs[21], cs[22],
+        cs[23],
+    )  # fmt: skip
+    for l in range(qw.shape[0]):
+        w = qw[l]
+        v0 = qa[l]
+        v1 = qb[l]
+        v2 = sgn * qc[l]
+        p0 = pa[l]
+        p1 = pb[l]
+        p2 = sgn * pc[l]
+        Z = p0 * p0 * cz0 + p2 * p2 * cz2
+        A = Z >= 0.0
+        cXi = _sel(A, A0, B0)
+        cXj = _sel(A, A1, B1)
+        cYj = _sel(A, A2, B2)
+        cYk = _sel(A, A3, B3)
+        mf = _sel(A, A4, B4)
+        mcf = _sel(A, A5, B5)
+        akf = _sel(A, A6, B6)
+        omf = _sel(A, A7, B7)
+        mAf = _sel(A, A8, B8)
+        rho = _sel(A, A9, B9)
+        irho = _sel(A, A10, B10)
+        iIk = _sel(A, A11, B11)
+        pi_ = _sel(A, p0, p2)
+        pk = _sel(A, p2, p0)
+        pj = p1
+        a2 = pj * pj * cXj
+        b2 = pi_ * pi_ * cXi
+        X = b2 + a2
+        Y = pj * pj * cYj + pk * pk * cYk
+        iY = 1.0 / Y
+        m = min(max(-mf * X * iY, 0.0), 1.0)
+        mc = min(max(mcf * Z * iY, 0.0), 1.0)
+        Ak = math.sqrt(akf * Y)
+        om = math.sqrt(omf * Y)
+        mA2 = mAf * iY
+        sk = _sel(pk >= 0.0, 1.0, -1.0)
+        apk = abs(pk)
+        L2 = p0 * p0 + p1 * p1 + p2 * p2
+        L = math.sqrt(L2)
+        v = om * tau
+        cf = series_coefficients(m)
+        big = m >= 0.5
+        iX = 1.0 / X
+        sh2 = a2 * iX
+        ch2 = b2 * iX
+        q = mA2 * pj * pj
+        g = Ak * mA2 * irho * pj * pi_
+        sn, cn, dn = series_eval(v, cf)
+        S = sk * sn
+        d = _sel(big, ch2 + sh2 * (cn * cn + mc * S * S), 1.0 - q * S * S)
+        dh = apk / Ak
+        idd = 1.0 / d
+        ni = (pi_ * cn - rho * pj * S * dh * dn) * idd
+        nj = (pj * cn * dn + pi_ * S * dh * irho) * idd
+        nk = sk * (apk * dn - g * S * cn) * idd
+        J = w0 * _node(0.5 * v * (1.0 + x0), cf, sk, big, ch2, sh2, mc, q, L, apk, g)
+        J += w1 * _node(0.5 * v * (1.0 + x1), cf, sk, big, ch2, sh2, mc, q, L, apk, g)
+        J += w2 * _node(0.5 * v * (1.0 + x2), cf, sk, big, ch2, sh2, mc, q, L, apk, g)
+        J += w3 * _node(0.5 * v * (1.0 + x3), cf, sk, big, ch2, sh2, mc, q, L, apk, g)
+        J *= 0.5 * tau
+        psi = L * tau * iIk - X * iIk / L * J
+        hp = 0.5 * psi
+        hp2 = hp * hp
+        c, s = cos_sinc_series(hp2)
+        s *= hp * sk
+        n0 = _sel(A, ni, nk)
+        n2 = _sel(A, nk, ni)
+        n1 = nj
+        # a(pi): (L + |pi_k|, pi x sigma_k e_k) / norm; k = 2 (A) or 0
+        a0 = L + apk
+        a1 = _sel(A, sk * p1, 0.0)
+        a2_ = _sel(A, -sk * p0, sk * p2)
+        a3 = _sel(A, 0.0, -sk * p1)
+        ia = 1.0 / math.sqrt(a0 * a0 + a1 * a1 + a2_ * a2_ + a3 * a3)
+        b0 = L + abs(nk)
+        b1 = _sel(A, sk * n1, 0.0)
+        b2_ = _sel(A, -sk * n0, sk * n2)
+        b3 = _sel(A, 0.0, -sk * n1)
+        ib = 1.0 / math.sqrt(b0 * b0 + b1 * b1 + b2_ * b2_ + b3 * b3)
+        a0 *= ia
+        a1 *= -ia
+        a2_ *= -ia
+        a3 *= -ia
+        b0 *= ib
+        b1 *= ib
+        b2_ *= ib
+        b3 *= ib
+        z1 = _sel(A, 0.0, s)
+        z3 = _sel(A, s, 0.0)
+        # r = a* (x) z, z = (c, z1, 0, z3)
+        r0 = a0 * c - a1 * z1 - a3 * z3
+        r1 = a0 * z1 + a1 * c - a3 * 0.0 + a2_ * z3
+        r2 = a2_ * c - a1 * z3 + a3 * z1
+        r3 = a0 * z3 + a3 * c + a1 * 0.0 - a2_ * z1
+        # r (x) b
+        t0 = r0 * b0 - r1 * b1 - r2 * b2_ - r3 * b3
+        t1 = r0 * b1 + r1 * b0 + r2 * b3 - r3 * b2_
+        t2 = r0 * b2_ - r1 * b3 + r2 * b0 + r3 * b1
+        t3 = r0 * b3 + r1 * b2_ - r2 * b1 + r3 * b0
+        # q (x) t
+        qw[l] = w * t0 - v0 * t1 - v1 * t2 - v2 * t3
+        qa[l] = w * t1 + v0 * t0 + v1 * t3 - v2 * t2
+        qb[l] = w * t2 - v0 * t3 + v1 * t0 + v2 * t1
+        qc[l] = sgn * (w * t3 + v0 * t2 - v1 * t1 + v2 * t0)
+        pa[l] = n0
+        pb[l] = n1
+        pc[l] = sgn * n2
+        tot = t0 + t1 + t2 + t3 + n0 + n1 + n2
+        ok = (abs(v) <= SERIES_U) & (hp2 < 0.0625) & (d > 0.0) & (L2 > 0.0) & (tot - tot == 0.0)
+        fl[l] = _sel(ok, 0.0, 1.0)

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
-from .rigid_exact import free_rotation
+from .rigid_exact import free_rotation, free_rotation_block
 from .rigid_flows import (
     SERIES_P2,
     cos_sinc,
@@ -72,8 +72,12 @@ class RigidKernelParameters(NamedTuple):
     rot_axis: np.ndarray  #: (drifts, K) int64: body axes of each drift's axis rotations, in order
     rot_coef: np.ndarray  #: (drifts, K): their half-angle rates, b = rot_coef * pi_axis * tau
     rot_len: np.ndarray  #: (drifts,) int64: how many of the K entries each drift uses
-    exact: int  #: 1: the drift is the exact free rotation (.rigid_exact), rot_* unused
+    exact: int  #: the drift is the exact free rotation (.rigid_exact), rot_* unused: 1 lane by
+    #: lane (two equal moments), 2 lane-blocked (free_rotation_block); 0: the splitting
     inertia: np.ndarray  #: (I_x, I_y, I_z) (kg m^2), for the exact drift
+    exact_perm: np.ndarray  #: (lo, mid, hi) int64: body axes by moment (canonical_frame)
+    exact_sgn: float  #: +1 or -1: the sign of the hi axis in the canonical frame
+    exact_cs: np.ndarray  #: the canonical frame's constants (rigid_exact.canonical_frame)
     m_lo: float  #: lower bound of the modulation
     m_hi: float  #: upper bound of the modulation
     noise: int  #: 1 if gas or shot noise is on
@@ -425,7 +429,12 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
     rot_axis = p.rot_axis
     rot_coef = p.rot_coef
     rot_len = p.rot_len
-    exact = p.exact != 0
+    exact = p.exact
+    e_lo = p.exact_perm[0]
+    e_mid = p.exact_perm[1]
+    e_hi = p.exact_perm[2]
+    e_sgn = p.exact_sgn
+    e_cs = p.exact_cs
     I0 = p.inertia[0]
     I1 = p.inertia[1]
     I2 = p.inertia[2]
@@ -457,6 +466,14 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
         py = np.empty(W)
         pz = np.empty(W)
         S = (qw, qx, qy, qz, px, py, pz)  # the state of the block
+        qv = (qx, qy, qz)
+        pv = (px, py, pz)
+        qa = qv[e_lo]  # the canonical frame of the exact drift
+        qb = qv[e_mid]
+        qc = qv[e_hi]
+        pa = pv[e_lo]
+        pb = pv[e_mid]
+        pc = pv[e_hi]
         C = (
             np.empty(W),
             np.empty(W),
@@ -521,7 +538,23 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                     else:
                         pend = a[ns]
                         break
-                    if tau != 0.0 and exact:
+                    if tau != 0.0 and exact == 2:
+                        for c in range(7):
+                            for l in range(W):
+                                C[c][l] = S[c][l]
+                        free_rotation_block(qw, qa, qb, qc, pa, pb, pc, e_sgn, tau, e_cs, fl)
+                        redo = 0.0
+                        for l in range(W):
+                            redo = max(redo, fl[l])
+                        if redo != 0.0:
+                            for l in range(W):  # the rare lanes: scalar, from the copy
+                                if fl[l] != 0.0:
+                                    r = free_rotation(
+                                        C[0][l], C[1][l], C[2][l], C[3][l], C[4][l], C[5][l],
+                                        C[6][l], tau, I0, I1, I2,
+                                    )  # fmt: skip
+                                    qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = r
+                    elif tau != 0.0 and exact == 1:
                         for l in range(W):  # per lane, no reductions: bitwise per lane
                             qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = free_rotation(
                                 qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l], tau, I0, I1, I2
