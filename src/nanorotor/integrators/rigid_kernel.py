@@ -8,8 +8,9 @@ momentum pi (docs/rigid_body.md Eqs. R3-R4)::
 
 A step is a composition (nanorotor.integrators.compositions, the symmetric top's table) of the
 drift (free rigid body, .rigid_flows: a Casimir rotation about pi and symmetrically composed
-rotations about body axes; or, kinetic="exact", the exact free rotation of .rigid_exact, one
-lane at a time) and the exact torque kick at fixed q. As in the symmetric top's kernel
+rotations about body axes; or, kinetic="exact", the exact free rotation of .rigid_exact,
+lane-blocked, the lanes outside its series range redone one by one) and the exact torque kick
+at fixed q. As in the symmetric top's kernel
 (.kernel): a step ending with a drift has it merged into the next leading drift, FSAL methods merge
 the last kick of a step into the next first kick (not at sample ends, across a chi breakpoint, or
 with noise), and the noise (.rigid_kernel's Ornstein-Uhlenbeck and shot-noise step, per body axis)
