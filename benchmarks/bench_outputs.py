@@ -83,10 +83,25 @@ def child_kernel() -> dict:
 def child_run() -> dict:
     import xarray as xr
 
+    from nanorotor import ensemble
     from nanorotor.ensemble import run_ensemble
 
     cfg = fig3d(**REDUCED)
     _warm()
+    inner = [0.0]  # wall time the run spends in the kernel-alone route's two calls
+
+    def timed(f):
+        def call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return f(*args, **kwargs)
+            finally:
+                inner[0] += time.perf_counter() - t0
+
+        return call
+
+    ensemble.initial_states = timed(ensemble.initial_states)
+    ensemble.integrate_states = timed(ensemble.integrate_states)
     with tempfile.TemporaryDirectory(dir=os.environ.get("BENCH_TMP")) as d:
         out = Path(d) / "fig3d.nc"
         t, c = time.perf_counter(), _cpu()
@@ -96,7 +111,14 @@ def child_run() -> dict:
         with xr.open_dataset(out, engine="h5netcdf") as ds:
             e_final = float(ds["energy_final"].mean())
             e_mean = float(ds["energy_mean"][-1])
-    return {"wall": wall, "cpu": cpu, "bytes": size, "e_final": e_final, "e_mean": e_mean}
+    return {
+        "wall": wall,
+        "cpu": cpu,
+        "inner": inner[0],
+        "bytes": size,
+        "e_final": e_final,
+        "e_mean": e_mean,
+    }
 
 
 def child_scipy() -> dict:
@@ -133,17 +155,20 @@ def main() -> None:
         pairs.append((_child("kernel"), _child("run"), os.getloadavg()[0]))
     scipy_ = _child("scipy")
     load1 = os.getloadavg()
-    if REPEAT > 1:
-        print("| pair | kernel wall / CPU (s) | run wall / CPU (s) | ratio wall / CPU | load |")
-        print("|---|---|---|---|---|")
-        for i, (k, r, load) in enumerate(pairs, 1):
-            print(
-                f"| {i} | {k['wall']:.1f} / {k['cpu']:.1f} | {r['wall']:.1f} / {r['cpu']:.1f} | "
-                f"{r['wall'] / k['wall']:.3f} / {r['cpu'] / k['cpu']:.3f} | {load:.2f} |"
-            )
-        print()
-    # the table below: the pair with the smallest kernel wall time (the least disturbed)
-    kernel, run, _ = min(pairs, key=lambda p: p[0]["wall"])
+    print(
+        "| pair | kernel wall / CPU (s) | run wall / CPU (s) | ratio wall / CPU | "
+        "run: its kernel-route calls (s) | run wall / those | load |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for i, (k, r, load) in enumerate(pairs, 1):
+        print(
+            f"| {i} | {k['wall']:.1f} / {k['cpu']:.1f} | {r['wall']:.1f} / {r['cpu']:.1f} | "
+            f"{r['wall'] / k['wall']:.3f} / {r['cpu'] / k['cpu']:.3f} | {r['inner']:.1f} | "
+            f"{r['wall'] / r['inner']:.3f} | {load:.2f} |"
+        )
+    print()
+    # the table below: the pair whose wall ratio is the median of the pairs
+    kernel, run, _ = sorted(pairs, key=lambda p: p[1]["wall"] / p[0]["wall"])[len(pairs) // 2]
     traj_ms = N * DURATION_MS
     print(
         f"machine: {CORES} cores, {os.uname().machine}, python {sys.version.split()[0]}; "
@@ -168,7 +193,9 @@ def main() -> None:
     )
     print(
         f"run / kernel: wall {run['wall'] / kernel['wall']:.3f}x, "
-        f"CPU {run['cpu'] / kernel['cpu']:.3f}x (required <= 1.1x)"
+        f"CPU {run['cpu'] / kernel['cpu']:.3f}x (required <= 1.1x); within the run, its wall "
+        f"time / the time in the kernel route's calls (initial_states + integrate_states) "
+        f"{run['wall'] / run['inner']:.3f}x"
     )
     print(f"run vs scipy, traj·ms per CPU-second: {traj_ms / run['cpu'] / sp:,.0f}x")
     print(
