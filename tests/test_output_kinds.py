@@ -173,6 +173,22 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
         assert np.array_equal(ds[name].values, reduced[name].values), name
 
 
+@pytest.mark.parametrize("keep", [0, 100_000])
+def test_chunks_kept_in_memory_or_read_back_give_the_same_file(
+    tmp_path, reduced, monkeypatch, keep
+):
+    """A run keeps its series-less chunks in memory for the merge up to io.KEEP_BYTES and reads
+    the rest back from their checkpoints: nothing kept (0) or the first two of eight chunks
+    (100 kB; 45 kB a chunk) gives the same numbers as keeping all."""
+    from nanorotor import io
+
+    monkeypatch.setattr(io, "KEEP_BYTES", keep)
+    out = run_ensemble(parse_config(REDUCED_ONLY), tmp_path / "k.nc", workers=1, chunk_size=9)
+    ds = _open(out)
+    for name in REDUCED_NAMES:
+        assert np.array_equal(ds[name].values, reduced[name].values), name
+
+
 def test_float32_series_reduced_from_float64(tmp_path, full):
     cfg = parse_config(_data(variables=["energy"], precision="float32", **REDUCE))
     ds = _open(run_ensemble(cfg, tmp_path / "f32.nc", workers=1, chunk_size=32))

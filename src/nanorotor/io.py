@@ -346,6 +346,8 @@ def ensure_space(store: ChunkStore, chunks: list[int], output: Path, results: in
 
 #: file name suffix of the chunk checkpoints
 CHUNK_SUFFIX = ".ckpt"
+#: at most this many bytes of chunks are kept in memory for the merge (ChunkStore.write)
+KEEP_BYTES = 1 << 30
 #: first bytes of a chunk file (the format's name and version)
 _CHUNK_MAGIC = b"NRCHUNK1"
 #: alignment of the header and of every array in a chunk file (bytes)
@@ -461,6 +463,7 @@ class ChunkStore:
         self.notify = notify or _log
         self.chunks: dict[int, dict] = {}
         self._kept: dict[int, tuple[int, dict[str, np.ndarray]]] = {}
+        self._kept_bytes = 0
         if self.dir.exists():
             self._adopt(resume, overwrite)
         try:
@@ -607,7 +610,9 @@ class ChunkStore:
 
         A chunk without per-trajectory series (only per-trajectory values and partials) is
         also kept in memory until :meth:`read` hands it out once, so that a run does not read
-        back what it has just computed (the file is still written, for ``--resume``)."""
+        back what it has just computed (the file is still written, for ``--resume``), as long
+        as the kept chunks hold at most :data:`KEEP_BYTES` (a sweep's many points are read
+        back from their files point by point instead of all held at once)."""
         final = self.path(k)
         tmp = final.with_suffix(".tmp")
         n_traj = next(a for n, a in arrays.items() if not n.startswith(_PARTIAL_PREFIX)).shape[0]
@@ -630,15 +635,19 @@ class ChunkStore:
             tmp.unlink(missing_ok=True)
             self.chunks.pop(k, None)
             raise self.failure(self.manifest, 4096, exc) from None
-        if not any(name in _SERIES for name in arrays):
+        size = sum(a.nbytes for a in arrays.values())
+        if not any(name in _SERIES for name in arrays) and self._kept_bytes + size <= KEEP_BYTES:
             self._kept[k] = (int(start), dict(arrays))
+            self._kept_bytes += size
 
     def read(self, k: int) -> tuple[int, dict[str, np.ndarray]]:
         """Chunk k's first trajectory and arrays: the kept copy of a chunk written by this
         store (handed out once), else the file, checked against the manifest (size and the
         SHA-256 of the very bytes that are parsed)."""
         if k in self._kept:
-            return self._kept.pop(k)
+            start, arrays = self._kept.pop(k)
+            self._kept_bytes -= sum(a.nbytes for a in arrays.values())
+            return start, arrays
         e = self.chunks[k]
         path = self.path(k)
         try:
