@@ -501,6 +501,79 @@ def test_chunk_file_round_trip_and_refusals(tmp_path):
         write_chunk_file(path, 0, {"s": np.array(["a"], dtype=object)}, failure)
 
 
+def test_chunk_files_are_read_whole_through_short_reads(tmp_path, monkeypatch):
+    """One read returns at most ~2 GiB on Linux: the reader loops until the file is read."""
+    from nanorotor import io
+
+    def failure(p, n, cause):
+        raise AssertionError(cause)
+
+    arrays = {"energy": np.random.default_rng(1).normal(size=(7, 300))}
+    path = tmp_path / "c.ckpt"
+    digest = io.write_chunk_file(path, 3, arrays, failure)
+    real_open = open
+
+    class Short:
+        def __init__(self, f):
+            self.f = f
+
+        def readinto(self, view):
+            return self.f.readinto(view[:1000])
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.f.close()
+
+    monkeypatch.setattr(io, "open", lambda *a, **k: Short(real_open(*a, **k)), raising=False)
+    start, back, digest2 = io.read_chunk_file(path)
+    assert (start, digest2) == (3, digest) and np.array_equal(back["energy"], arrays["energy"])
+
+
+def test_partials_read_from_a_file_do_not_hold_its_series(tmp_path):
+    """A chunk read back from its file (one with series) gives partials of their own memory:
+    the merge keeps them, and views would keep the whole file's buffer alive."""
+    from nanorotor.io import ChunkStore
+
+    store = ChunkStore(tmp_path / "x.nc", {"k": 1}, resume=False, total=4)
+    series = np.random.default_rng(2).normal(size=(4, 500))
+    store.write(0, 0, {"energy": series, "partial__e__quantile__rows": series[:, :10].copy()})
+    _, arrays = store.read(0)  # a series: not kept, read from the file
+    assert not np.shares_memory(arrays["partial__e__quantile__rows"], arrays["energy"])
+    assert np.array_equal(arrays["energy"], series)
+
+
+@pytest.mark.parametrize("resume, overwrite", [(False, False), (True, False), (True, True)])
+def test_checkpoints_of_an_older_format_are_refused_not_removed(tmp_path, resume, overwrite):
+    """netCDF chunk files of checkpoint format 2 (the same version number): refused with the
+    format named, unless --overwrite discards them; never removed silently."""
+    from nanorotor import __version__
+    from nanorotor.io import ChunkStore
+    from nanorotor.safety import RunRefused
+
+    d = tmp_path / "r.nc.chunks"
+    d.mkdir()
+    (d / "chunk_000000.nc").write_bytes(b"old")
+    manifest = {
+        "format": 2,
+        "nanorotor_version": __version__,
+        "identity": {"k": 1},
+        "total": 6,
+        "chunks": {"0": {"start": 0, "stop": 6, "bytes": 3, "sha256": "x"}},
+    }
+    (d / "manifest.json").write_text(json.dumps(manifest))
+    if overwrite:
+        store = ChunkStore(tmp_path / "r.nc", {"k": 1}, resume=resume, overwrite=True)
+        assert store.chunks == {} and not (d / "chunk_000000.nc").exists()
+        return
+    with pytest.raises(RunRefused) as err:
+        ChunkStore(tmp_path / "r.nc", {"k": 1}, resume=resume, overwrite=False)
+    assert (d / "chunk_000000.nc").exists()
+    if resume:
+        assert "checkpoint format 2" in str(err.value) and "--overwrite" in str(err.value)
+
+
 def test_damaged_checkpoints_are_recomputed_never_read(tmp_path, config_file, reference):
     out = tmp_path / "r.nc"
     _interrupted_run(tmp_path, config_file, out, stop_after=3)

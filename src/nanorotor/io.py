@@ -400,16 +400,27 @@ def write_chunk_file(
     return h.hexdigest()
 
 
-def read_chunk_file(path: Path) -> tuple[int, dict[str, np.ndarray], str]:
-    """(start, arrays, SHA-256 of the file) of a chunk file of :func:`write_chunk_file`, from
-    one read of the file (the arrays are views into it). A file that is not one (wrong magic,
-    a header or an array past its end) raises ValueError."""
+def _read_file(path: Path) -> tuple[np.ndarray, str]:
+    """(the bytes of ``path`` as a uint8 array, their SHA-256), read whole: readinto until the
+    buffer is full (one read returns at most ~2 GiB on Linux) or the file ends."""
     size = Path(path).stat().st_size
     buf = np.empty(size, dtype=np.uint8)
+    view, got = memoryview(buf), 0
     with open(path, "rb", buffering=0) as f:
-        got = f.readinto(memoryview(buf)) if size else 0
-    digest = hashlib.sha256(buf[:got]).hexdigest()
-    if got != size or size < 16 or buf[:8].tobytes() != _CHUNK_MAGIC:
+        while got < size:
+            n = f.readinto(view[got:])
+            if not n:
+                break
+            got += n
+    return buf[:got], hashlib.sha256(buf[:got]).hexdigest()
+
+
+def _parse_chunk(buf: np.ndarray, path: Path) -> tuple[int, dict[str, np.ndarray]]:
+    """(start, arrays) of the bytes of a chunk file; the arrays are views into ``buf``. Bytes
+    that are not a chunk file (wrong magic, a header or an array past the end) raise
+    ValueError."""
+    size = buf.shape[0]
+    if size < 16 or buf[:8].tobytes() != _CHUNK_MAGIC:
         raise ValueError(f"{path} is not a nanorotor chunk file")
     n = int.from_bytes(buf[8:16].tobytes(), "little")
     if 16 + n > size:
@@ -422,13 +433,21 @@ def read_chunk_file(path: Path) -> tuple[int, dict[str, np.ndarray], str]:
             dt = np.dtype(dtype)
             nbytes = dt.itemsize * math.prod(shape)
             lo = head + int(offset)
-            if lo + nbytes > size:
-                raise ValueError(f"{path}: array {name!r} past the end of the file")
+            if lo < head or lo + nbytes > size:
+                raise ValueError(f"{path}: array {name!r} outside the file")
             arrays[name] = buf[lo : lo + nbytes].view(dt).reshape(shape)
         start = int(meta["start"])
     except (KeyError, TypeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: unreadable header ({exc})") from None
-    return start, arrays, digest
+    return start, arrays
+
+
+def read_chunk_file(path: Path) -> tuple[int, dict[str, np.ndarray], str]:
+    """(start, arrays, SHA-256 of the file) of a chunk file of :func:`write_chunk_file`, from
+    one read of the file (the arrays are views into it). A file that is not one (wrong magic,
+    a header or an array past its end) raises ValueError."""
+    buf, digest = _read_file(path)
+    return (*_parse_chunk(buf, path), digest)
 
 
 class ChunkStore:
@@ -478,7 +497,9 @@ class ChunkStore:
     def _adopt(self, resume: bool, overwrite: bool) -> None:
         """Reuse, discard or refuse what is in the checkpoint directory."""
         old = self._load()
-        files = sorted(self.dir.glob(f"chunk_*{CHUNK_SUFFIX}"))
+        # chunk files of any format: those of an older format are refused or discarded by
+        # the manifest's format below, like another version's, never silently removed here
+        files = sorted(p for p in self.dir.glob("chunk_*") if p.suffix != ".tmp")
         entries = (old or {}).get("chunks", {})
         if not files:  # nothing worth keeping
             shutil.rmtree(self.dir)
@@ -502,13 +523,19 @@ class ChunkStore:
                 f"{what}, but its manifest is missing or unreadable: the chunks cannot be checked"
             )
             advice = "Give --overwrite to discard them and start over"
-        elif old.get("format") != MANIFEST_FORMAT or version != __version__:
+        elif version != __version__:
             by = f"nanorotor {version}" if version else "another nanorotor version"
             problem = (
                 f"{what}, written by {by}; this is nanorotor {__version__}, and chunks are "
                 "reused only by the version that wrote them"
             )
             advice = f"Finish the run with {by}, or give --overwrite to discard it"
+        elif old.get("format") != MANIFEST_FORMAT:
+            problem = (
+                f"{what}, in checkpoint format {old.get('format')!r}; this build of nanorotor "
+                f"{__version__} reads format {MANIFEST_FORMAT} only"
+            )
+            advice = "Give --overwrite to discard it and start over"
         else:
             diff = first_difference(old.get("identity", {}), self.identity)
             if diff is None:
@@ -643,7 +670,7 @@ class ChunkStore:
     def read(self, k: int) -> tuple[int, dict[str, np.ndarray]]:
         """Chunk k's first trajectory and arrays: the kept copy of a chunk written by this
         store (handed out once), else the file, checked against the manifest (size and the
-        SHA-256 of the very bytes that are parsed)."""
+        SHA-256 of the very bytes that are parsed, checked before they are)."""
         if k in self._kept:
             start, arrays = self._kept.pop(k)
             self._kept_bytes -= sum(a.nbytes for a in arrays.values())
@@ -653,9 +680,10 @@ class ChunkStore:
         try:
             if path.stat().st_size != e["bytes"]:
                 raise ValueError("size")
-            start, arrays, digest = read_chunk_file(path)
-            if digest != e["sha256"]:
+            buf, digest = _read_file(path)
+            if digest != e["sha256"]:  # checked before anything is parsed
                 raise ValueError("checksum")
+            start, arrays = _parse_chunk(buf, path)
         except (OSError, ValueError):
             self.chunks.pop(k)
             self._save()
@@ -663,7 +691,12 @@ class ChunkStore:
                 f"checkpoint {path} changed after it was written (size or checksum); "
                 "run the same command with --resume to recompute it"
             ) from None
-        return start, arrays
+        # the partials are copied out of the file's buffer: the merge keeps them, and views
+        # would keep the whole buffer (the series too) alive until the point is written
+        return start, {
+            name: np.array(a) if name.startswith(_PARTIAL_PREFIX) else a
+            for name, a in arrays.items()
+        }
 
     def remove(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)

@@ -228,7 +228,8 @@ def _slab_order_statistics(s, ranks, first, last, stats, has_nan):
 
 
 def slab_quantiles(s: np.ndarray, levels) -> np.ndarray:
-    """numpy.quantile(s, levels, axis=1) (default "linear" method), bitwise, for a slab s
+    """numpy.quantile(s, levels, axis=1) (default "linear" method), bitwise up to the sign of
+    a zero (numpy's selection orders -0.0 and 0.0 as it meets them), for a slab s
     (T, N) of T sample times x N trajectories: (len(levels), T).
 
     The order statistics come from :func:`_slab_order_statistics` (exact; one pass per row

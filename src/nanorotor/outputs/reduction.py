@@ -23,6 +23,7 @@ A partial is picklable and serialises to plain numpy arrays (:meth:`BlockedParti
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -58,11 +59,19 @@ def joined(parts: list[np.ndarray]) -> np.ndarray:
     if len(parts) == 1:
         return first
     base = first.base
-    if isinstance(base, np.ndarray) and base.flags.c_contiguous and base.dtype == first.dtype:
+    row = math.prod(first.shape[1:])
+    if (
+        isinstance(base, np.ndarray)
+        and base.flags.c_contiguous
+        and base.dtype == first.dtype
+        and row > 0
+        and all(p.size for p in parts)
+    ):
         at = first.ctypes.data
         for p in parts:
             if (
                 p.base is not base
+                or p.dtype != first.dtype
                 or not p.flags.c_contiguous
                 or p.shape[1:] != first.shape[1:]
                 or p.ctypes.data != at
@@ -73,7 +82,7 @@ def joined(parts: list[np.ndarray]) -> np.ndarray:
             offset = (first.ctypes.data - base.ctypes.data) // first.itemsize
             count = sum(p.size for p in parts)
             flat = base.reshape(-1)[offset : offset + count]
-            return flat.reshape((count // max(1, first[0].size), *first.shape[1:]))
+            return flat.reshape((count // row, *first.shape[1:]))
     return np.concatenate(parts, axis=0)
 
 

@@ -12,7 +12,8 @@ only (relative ~1e-15 for data whose mean is not small against its spread; teste
 
 Quantiles (5 %, 50 %, 95 %) are **exact**: the partial keeps the rows of the variable and the
 finished reduction is ``numpy.quantile(..., QUANTILES)`` (default "linear" method) over the
-trajectories -- bitwise the numpy result on the full (N, S) array, computed over slabs of 256
+trajectories -- bitwise the numpy result on the full (N, S) array up to the sign of a zero
+(numpy orders -0.0 and 0.0 arbitrarily; energies are not negative), computed over slabs of 256
 sample times on threads, each by :func:`nanorotor.integrators.samples.slab_quantiles` (the
 order statistics of a sample time found by one bracketed pass around those of the previous
 sample time, checked by counting, sorted where the check fails; numpy's interpolation).
@@ -112,7 +113,7 @@ class QuantilePartial(BlockedPartial):
     """Exact quantiles :data:`QUANTILES` over trajectories at each sample time.
 
     Keeps the rows (N x S x 8 bytes once complete). ``result()``: {"quantile": (3, S)}, equal
-    bitwise to ``numpy.quantile(all_rows, QUANTILES, axis=0)``.
+    bitwise to ``numpy.quantile(all_rows, QUANTILES, axis=0)`` up to the sign of a zero.
     """
 
     kind = "quantile"
