@@ -247,6 +247,19 @@ def _den(S, C, m, mc, q, sh2, ch2):
 
 
 @njit(cache=True)
+def _series_rule(nodes, weights, v, h, L, apk, g, sj, m, mc, q, sh2, ch2, cf):
+    """The Gauss-Legendre rule (nodes, weights on [-1, 1]) of _rate_integral with the series
+    sn, cn, dn (|omega h| <= SERIES_U)."""
+    total = 0.0
+    for n in range(len(nodes)):
+        sn, cn, dn = series_eval(0.5 * v * (1.0 + nodes[n]), cf)
+        S = sj * sn
+        d = _den(S, cn, m, mc, q, sh2, ch2)
+        total += weights[n] * (L * d / (L * d + apk * dn - g * S * cn))
+    return 0.5 * h * total
+
+
+@njit(cache=True)
 def _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2, cf):
     """int_0^h dt / (1 + |pi_k(t)| / L) by Gauss-Legendre quadrature (module docstring; cf: the
     series coefficients of m, used for |omega h| <= SERIES_U)."""
@@ -255,19 +268,9 @@ def _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2, cf
     q = mA2 * pj * pj
     total = 0.0
     if abs(v) <= GL3_U:
-        for n in range(3):
-            sn, cn, dn = series_eval(0.5 * v * (1.0 + GL3_X[n]), cf)
-            S = sj * sn
-            d = _den(S, cn, m, mc, q, sh2, ch2)
-            total += GL3_W[n] * (L * d / (L * d + apk * dn - g * S * cn))
-        return 0.5 * h * total
+        return _series_rule(GL3_X, GL3_W, v, h, L, apk, g, sj, m, mc, q, sh2, ch2, cf)
     if abs(v) <= SERIES_U:
-        for n in range(4):
-            sn, cn, dn = series_eval(0.5 * v * (1.0 + GL4_X[n]), cf)
-            S = sj * sn
-            d = _den(S, cn, m, mc, q, sh2, ch2)
-            total += GL4_W[n] * (L * d / (L * d + apk * dn - g * S * cn))
-        return 0.5 * h * total
+        return _series_rule(GL4_X, GL4_W, v, h, L, apk, g, sj, m, mc, q, sh2, ch2, cf)
     panels = int(math.ceil(abs(v) / PANEL))
     hp = h / panels
     for pnl in range(panels):
