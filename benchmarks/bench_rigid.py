@@ -51,13 +51,8 @@ from nanorotor.system import System
 from nanorotor.thermal import thermal_states as sym_thermal_states
 from nanorotor.trap import Trap
 
-EXAMPLE = dict(
-    moments_of_inertia=(1.0e-31, 0.8e-31, 0.3e-31),
-    polarizability=(3.0e-32, 3.3e-32, 4.3e-32),
-    field_amplitude=1.4e7,
-    ellipticity=0.39,
-    feedback_length=85e-9,
-)
+# the standard asymmetric example of issue 13 (long axis = body z, middle = body y)
+EXAMPLE = rg.EXAMPLE_BODY
 T_ACC = 5e-4
 T_SPEED = 2e-3
 

@@ -266,11 +266,11 @@ def _rate_integral(pi_, pj, apk, L, h, om, m, mc, Ak, mA2, rho, sj, sh2, ch2, cf
     v = om * h
     g = Ak * mA2 / rho * pj * pi_
     q = mA2 * pj * pj
-    total = 0.0
     if abs(v) <= GL3_U:
         return _series_rule(GL3_X, GL3_W, v, h, L, apk, g, sj, m, mc, q, sh2, ch2, cf)
     if abs(v) <= SERIES_U:
         return _series_rule(GL4_X, GL4_W, v, h, L, apk, g, sj, m, mc, q, sh2, ch2, cf)
+    total = 0.0
     panels = int(math.ceil(abs(v) / PANEL))
     hp = h / panels
     for pnl in range(panels):

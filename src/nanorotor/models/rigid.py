@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from itertools import permutations
+from types import MappingProxyType
 
 import numpy as np
 from scipy import constants as sc
@@ -40,6 +41,7 @@ from ..feedback.signals import Signal
 from ..streams import initial_generator
 
 __all__ = [
+    "EXAMPLE_BODY",
     "RIGID_TERMS",
     "RIGID_SIGNALS",
     "RigidRotor",
@@ -322,6 +324,21 @@ def _polarizability_matrix(value) -> np.ndarray:
             f"(largest |alpha_ij - alpha_ji| = {asym:.3g})"
         )
     return 0.5 * (a + a.T)
+
+
+#: the asymmetric example body of issue 13 and docs/rigid_body.md ("The issue's example body"),
+#: as RigidRotor keyword arguments (SI): I = (1.0, 0.8, 0.3)e-31 kg m^2, alpha = (3.0, 3.3,
+#: 4.3)e-32 C m^2/V along body x, y, z, E0 = 1.4e7 V/m, theta = 0.39, R_f = 85 nm; the tests
+#: and benchmarks of the general body use it (read-only)
+EXAMPLE_BODY = MappingProxyType(
+    {
+        "moments_of_inertia": (1.0e-31, 0.8e-31, 0.3e-31),
+        "polarizability": (3.0e-32, 3.3e-32, 4.3e-32),
+        "field_amplitude": 1.4e7,
+        "ellipticity": 0.39,
+        "feedback_length": 85e-9,
+    }
+)
 
 
 @dataclass(frozen=True)
