@@ -46,7 +46,7 @@ def test_results_are_bitwise_those_of_the_golden_file(tmp_path, name):
 
 
 def test_sweep_is_bitwise_that_of_the_golden_file(tmp_path):
-    from nanorotor.sweep import run_sweep
+    from nanorotor.sweeps import run_sweep
 
     out = run_sweep(SWEEP_BASE, SWEEP_SPEC, tmp_path / "sweep.nc", workers=1)
     _assert_same(out, DATA / "sweep.nc")

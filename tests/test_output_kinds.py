@@ -304,7 +304,7 @@ def test_detection_noise_of_the_config_reaches_the_traces():
 
 def test_a_sweep_stores_the_statistics_per_point(tmp_path):
     """Each point's reductions are those of the run of that point's config, bitwise."""
-    from nanorotor.sweep import plan_sweep, run_sweep
+    from nanorotor.sweeps import plan_sweep, run_sweep
 
     base = _data(variables=["energy"], statistics=["energy"], final=["energy"])
     base["run"]["trajectories"] = 20
@@ -323,7 +323,7 @@ def test_a_sweep_stores_the_statistics_per_point(tmp_path):
 
 @pytest.mark.parametrize("key", ["statistics", "final", "psd", "psd_window", "precision"])
 def test_a_sweep_may_not_vary_the_output_kinds(key):
-    from nanorotor.sweep import SweepError, plan_sweep
+    from nanorotor.sweeps import SweepError, plan_sweep
 
     values = {"psd_window": ["40 us", "20 us"], "precision": ["float32", "float64"]}
     spec = {f"output.{key}": values.get(key, [["energy"], ["p_y"]])}

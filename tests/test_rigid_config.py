@@ -311,7 +311,7 @@ def test_quaternion_initial_state_of_the_symmetric_top():
 
 
 def test_geometry_sweeps_resolve_paths_into_lists():
-    from nanorotor.sweep import SweepError, plan_sweep
+    from nanorotor.sweeps import SweepError, plan_sweep
 
     base = {"particle": DIMER, "run": {"trajectories": 2}}
     plan = plan_sweep(

@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from nanorotor.cli import app as nanorotor_app
 from nanorotor.config import parse_config
 from nanorotor.ensemble import chunk_result
-from nanorotor.sweep import SweepError, plan_sweep, run_sweep
+from nanorotor.sweeps import SweepError, plan_sweep, run_sweep
 
 # the scheduler's HTTP server falls back to a free port when 8787 is taken
 pytestmark = pytest.mark.filterwarnings("ignore:Port 8787 is already in use")
@@ -291,7 +291,7 @@ def test_killed_client_then_cli_resume(tmp_path, cluster, reference):
     out = tmp_path / "k.nc"
     script = textwrap.dedent(f"""
         import os
-        from nanorotor.sweep import run_sweep
+        from nanorotor.sweeps import run_sweep
         def die(done, total):
             if done >= 6:
                 os._exit(9)

@@ -2,6 +2,10 @@
 
 Public API (SI units; energies in kelvin)::
 
+    import nanorotor
+    ds = nanorotor.simulate("paper.toml", {"feedback.strength": "1e8 s/m^2"})  # xarray.Dataset
+    grid = nanorotor.sweep("sweep.toml")                                    # its [sweep] table
+
     from nanorotor import Dumbbell, Trap, Feedback, System, load_config, run_ensemble
 
 The names are imported on first use, so that ``import nanorotor.config`` (or any module without
@@ -22,6 +26,9 @@ _PUBLIC: dict[str, str] = {
     "load_config": ".config",
     "parse_config": ".config",
     "run_ensemble": ".ensemble",
+    "simulate": ".api",
+    "sweep": ".api",
+    "resolve_config": ".api",
     "Feedback": ".feedback",
     "Dumbbell": ".particle",
     "Spheroid": ".particle",
@@ -38,6 +45,9 @@ __all__ = [
     "load_config",
     "parse_config",
     "run_ensemble",
+    "simulate",
+    "sweep",
+    "resolve_config",
     "Feedback",
     "Dumbbell",
     "Spheroid",
@@ -61,6 +71,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from .api import resolve_config, simulate, sweep
     from .config import Config, ConfigError, load_config, parse_config
     from .ensemble import run_ensemble
     from .feedback import Feedback

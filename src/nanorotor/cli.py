@@ -511,7 +511,7 @@ def sweep(
 ) -> None:
     """Run a parameter sweep (on a local or remote Dask cluster) into one netCDF file."""
     from .safety import cli_errors, finished_results
-    from .sweep import plan_sweep, run_sweep
+    from .sweeps import plan_sweep, run_sweep
 
     bad = _bad
 

@@ -25,6 +25,7 @@ from .io import (
     ChunkStore,
     chunks_bytes,
     ensure_space,
+    fill_results,
     planned_bytes,
     results_file_bytes,
     write_results,
@@ -50,6 +51,7 @@ __all__ = [
     "integrate_states",
     "default_workers",
     "run_identity",
+    "simulate_ensemble",
 ]
 
 ProgressFn = Callable[[int, int], None]
@@ -263,7 +265,6 @@ def run_ensemble(
     workers = workers or default_workers()
     size = chunk_size or config.run.chunk_size
     N = config.run.trajectories
-    n_chunks = math.ceil(N / size)
     try:
         output.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -291,7 +292,7 @@ def run_ensemble(
             results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, **kw)
             if not store.chunks:  # by arithmetic, before a list of chunks is even made
                 ensure_space(store, [chunks_bytes(names, N, S, size, **kw)], output, results_bytes)
-            bounds = [(k, np.arange(k * size, min(N, (k + 1) * size))) for k in range(n_chunks)]
+            bounds = chunk_bounds(N, size)
             pending = [(k, idx) for k, idx in bounds if not store.done(k)]
             done = N - sum(len(idx) for _, idx in pending)
             if store.chunks:  # resuming: what is left
@@ -301,34 +302,13 @@ def run_ensemble(
                     output,
                     results_bytes,
                 )
-            if progress:
-                progress(done, N)
-
-            def record(k: int, idx: np.ndarray, arrays: dict[str, np.ndarray]) -> None:
-                nonlocal done
-                store.write(k, int(idx[0]), arrays)
-                done += len(idx)
-                if progress:
-                    progress(done, N)
-
-            if config.run.method == "reference" and workers > 1 and len(pending) > 1:
-                _run_pool(config, pending, workers, record, guard)
-            else:
-                for k, idx in pending:
-                    guard.check(done, N)
-                    record(k, idx, chunk_result(config, idx, workers))
+            done = compute_chunks(config, store, pending, workers, done, progress, guard)
             guard.check(done, N)
             write_results(
                 store,
                 output,
-                variables=config.output.variables,
-                times=config.sample_times(),
-                n_traj=N,
-                bounds=[(int(idx[0]), int(idx[-1]) + 1) for _, idx in bounds],
-                attrs=file_attrs(config),
+                **results_layout(config, bounds),
                 check=lambda: guard.check(done, N),
-                reductions=kw["reductions"],
-                series_dtype=config.output.series_dtype,
             )
         except BaseException:
             if not store.chunks:
@@ -336,6 +316,97 @@ def run_ensemble(
             raise
         store.remove()
     return output
+
+
+def chunk_bounds(n_traj: int, size: int) -> list[tuple[int, np.ndarray]]:
+    """The chunks of a run: (k, trajectory indices of chunk k), ``size`` trajectories each
+    (the last may be shorter)."""
+    return [
+        (k, np.arange(k * size, min(n_traj, (k + 1) * size)))
+        for k in range(math.ceil(n_traj / size))
+    ]
+
+
+def compute_chunks(
+    config: Config,
+    store,
+    pending: list[tuple[int, np.ndarray]],
+    workers: int,
+    done: int,
+    progress: ProgressFn | None,
+    guard,
+) -> int:
+    """Compute the ``pending`` chunks and hand each to ``store.write`` as it finishes (on a
+    process pool for the reference route with several workers, else one chunk at a time on
+    ``workers`` kernel threads); ``progress(done, total)`` after each. Returns the number of
+    trajectories done. ``guard`` (a :class:`~nanorotor.safety.SignalGuard`) stops the work
+    between chunks after a signal."""
+    N = config.run.trajectories
+
+    def record(k: int, idx: np.ndarray, arrays: dict[str, np.ndarray]) -> None:
+        nonlocal done
+        store.write(k, int(idx[0]), arrays)
+        done += len(idx)
+        if progress:
+            progress(done, N)
+
+    if progress:
+        progress(done, N)
+    if config.run.method == "reference" and workers > 1 and len(pending) > 1:
+        _run_pool(config, pending, workers, record, guard)
+    else:
+        for k, idx in pending:
+            guard.check(done, N)
+            record(k, idx, chunk_result(config, idx, workers))
+    return done
+
+
+def results_layout(config: Config, bounds: list[tuple[int, np.ndarray]]) -> dict:
+    """The keyword arguments of :func:`nanorotor.io.write_results` / ``fill_results`` that
+    describe one run's results (variables, times, trajectories, chunk bounds, attributes,
+    reductions, precision)."""
+    return {
+        "variables": config.output.variables,
+        "times": config.sample_times(),
+        "n_traj": config.run.trajectories,
+        "bounds": [(int(idx[0]), int(idx[-1]) + 1) for _, idx in bounds],
+        "attrs": file_attrs(config),
+        "reductions": size_kwargs(config)["reductions"],
+        "series_dtype": config.output.series_dtype,
+    }
+
+
+class _Unguarded:
+    """The guard of a run in memory: no signal handlers (Ctrl-C interrupts at once; nothing
+    is kept that could be resumed)."""
+
+    stopping = False
+
+    def check(self, done: int, total: int) -> None:
+        return None
+
+
+def simulate_ensemble(
+    config: Config,
+    *,
+    workers: int | None = None,
+    chunk_size: int | None = None,
+    progress: ProgressFn | None = None,
+):
+    """Run the ensemble the config describes in memory and return the results as an
+    ``xarray.Dataset``: the same chunks, reductions and assembly as :func:`run_ensemble`, so
+    the Dataset equals ``xarray.open_dataset`` of the file that it writes (tested); nothing is
+    written to disk. Memory: the per-trajectory series twice at the end (the chunks and the
+    assembled arrays)."""
+    from .inmemory import MemoryFile, MemoryStore
+
+    workers = workers or default_workers()
+    bounds = chunk_bounds(config.run.trajectories, chunk_size or config.run.chunk_size)
+    store = MemoryStore()
+    compute_chunks(config, store, bounds, workers, 0, progress, _Unguarded())
+    f = MemoryFile()
+    fill_results(f, store, **results_layout(config, bounds))
+    return f.to_dataset()
 
 
 def _run_pool(config: Config, pending, workers: int, record, guard: SignalGuard) -> None:

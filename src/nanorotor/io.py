@@ -783,108 +783,152 @@ def write_results(
     series_dtype: str = "float64",
 ) -> None:
     """The results writer of runs and sweeps: stream every chunk file into ``output``
-    atomically (via ``output.partial``), in the fixed order of points and trajectory bounds.
+    atomically (via ``output.partial``), in the fixed order of points and trajectory bounds
+    (:func:`fill_results`; ``simulate`` fills an in-memory file through the same function).
+
+    ``check()`` is called before each chunk (it raises to stop: an interrupt); the partial file
+    is then removed. A full disk raises :class:`~nanorotor.safety.WriteFailed`.
+    """
+    output = Path(output)
+    tmp = output.with_name(output.name + ".partial")
+    names = _result_names(variables)
+    itemsize = np.dtype(series_dtype).itemsize
+    needed = results_file_bytes(
+        names, n_traj, len(times), grid.shape, reductions=reductions, itemsize=itemsize
+    )
+
+    def failure(path: Path, n: int, cause: BaseException) -> WriteFailed:
+        return store.failure(output, n, cause)
+
+    with netcdf_writer(tmp, needed, failure) as f:
+        fill_results(
+            f,
+            store,
+            variables=variables,
+            times=times,
+            n_traj=n_traj,
+            bounds=bounds,
+            attrs=attrs,
+            grid=grid,
+            check=check,
+            on_chunk=on_chunk,
+            finish=finish,
+            reductions=reductions,
+            series_dtype=series_dtype,
+        )
+    try:
+        os.replace(tmp, output)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise store.failure(output, 0, exc) from None
+
+
+def _result_names(variables) -> list[str]:
+    """The variables of a results file: the written series, then the per-trajectory values."""
+    return [v for v in _SERIES if v in variables] + list(TRAJECTORY_VARIABLES)
+
+
+def fill_results(
+    f,
+    store,
+    *,
+    variables,
+    times,
+    n_traj: int,
+    bounds: list[tuple[int, int]],
+    attrs: dict,
+    grid: PointGrid = SINGLE_POINT,
+    check: Callable[[], None] | None = None,
+    on_chunk: ChunkHook | None = None,
+    finish: Callable | None = None,
+    reductions=None,
+    series_dtype: str = "float64",
+) -> None:
+    """Fill the open results file ``f`` (an ``h5netcdf.File``, or the in-memory
+    :class:`nanorotor.inmemory.MemoryFile` of the same interface) from ``store``'s chunks.
 
     Variables over (trajectory, time) and over trajectory get the grid's leading dimensions.
     ``on_chunk(point, index, start, arrays)`` sees each chunk as it is copied (a sweep's
     per-point summaries); ``finish(f)`` writes further variables before the file is closed.
-    ``check()`` is called before each chunk (it raises to stop: an interrupt); the partial file
-    is then removed. A full disk raises :class:`~nanorotor.safety.WriteFailed`.
+    ``check()`` is called before each chunk (it raises to stop: an interrupt).
 
     ``reductions`` (an :class:`~nanorotor.outputs.OutputPlan`): the chunks' partials are
     merged point by point and the statistics, final values and PSDs written per point
     (``<var>_mean`` ... with the grid's leading dimensions); ``series_dtype``: dtype of the
     per-trajectory series ("float64" or "float32").
     """
-    output = Path(output)
-    tmp = output.with_name(output.name + ".partial")
-    names = [v for v in _SERIES if v in variables] + list(TRAJECTORY_VARIABLES)
+    names = _result_names(variables)
     S = len(times)
     dims, shape = grid.dims, grid.shape
-    itemsize = np.dtype(series_dtype).itemsize
-    needed = results_file_bytes(names, n_traj, S, shape, reductions=reductions, itemsize=itemsize)
-
-    def failure(path: Path, n: int, cause: BaseException) -> WriteFailed:
-        return store.failure(output, n, cause)
-
-    with netcdf_writer(tmp, needed, failure) as f:
-        for key, val in attrs.items():
-            f.attrs[key] = val
-        f.dimensions = {**dict(zip(dims, shape, strict=True)), "trajectory": n_traj, "time": S}
-        for c in grid.coordinates:
-            v = f.create_variable(c.name, c.dims, data=c.data, **_string_kw(c.data))
-            for key, val in c.attrs.items():
-                v.attrs[key] = val
-        t = f.create_variable("time", ("time",), data=np.asarray(times, dtype=float))
-        t.attrs["units"] = "s"
-        t.attrs["long_name"] = "time since the start of the run"
-        tr = f.create_variable(
-            "trajectory", ("trajectory",), data=np.arange(n_traj, dtype=np.int64)
-        )
-        tr.attrs["long_name"] = "trajectory index k; its initial state depends only on (seed, k)"
-        lead = (1,) * len(dims)
-        for name in names:
+    for key, val in attrs.items():
+        f.attrs[key] = val
+    f.dimensions = {**dict(zip(dims, shape, strict=True)), "trajectory": n_traj, "time": S}
+    for c in grid.coordinates:
+        v = f.create_variable(c.name, c.dims, data=c.data, **_string_kw(c.data))
+        for key, val in c.attrs.items():
+            v.attrs[key] = val
+    t = f.create_variable("time", ("time",), data=np.asarray(times, dtype=float))
+    t.attrs["units"] = "s"
+    t.attrs["long_name"] = "time since the start of the run"
+    tr = f.create_variable("trajectory", ("trajectory",), data=np.arange(n_traj, dtype=np.int64))
+    tr.attrs["long_name"] = "trajectory index k; its initial state depends only on (seed, k)"
+    lead = (1,) * len(dims)
+    for name in names:
+        if name in COMPONENTS:
+            dim, labels = COMPONENTS[name]
+            if dim not in f.dimensions:
+                f.dimensions[dim] = len(labels)
+                data = np.array(labels, dtype=object)
+                c = f.create_variable(dim, (dim,), data=data, **_string_kw(data))
+                c.attrs["long_name"] = f"components of {name}"
+    out = {}
+    for name in names:
+        series = name in _SERIES
+        tdims = ("trajectory", "time") if series else ("trajectory",)
+        dtype = np.int64 if name == "clip_count" else np.float64
+        if series:
+            chunks = lead + chunk_shape(n_traj, S)
+            dtype = np.dtype(series_dtype)
             if name in COMPONENTS:
-                dim, labels = COMPONENTS[name]
-                if dim not in f.dimensions:
-                    f.dimensions[dim] = len(labels)
-                    data = np.array(labels, dtype=object)
-                    c = f.create_variable(dim, (dim,), data=data, **_string_kw(data))
-                    c.attrs["long_name"] = f"components of {name}"
-        out = {}
-        for name in names:
-            series = name in _SERIES
-            tdims = ("trajectory", "time") if series else ("trajectory",)
-            dtype = np.int64 if name == "clip_count" else np.float64
-            if series:
-                chunks = lead + chunk_shape(n_traj, S)
-                dtype = np.dtype(series_dtype)
-                if name in COMPONENTS:
-                    tdims += (COMPONENTS[name][0],)
-                    chunks += (_width(name),)
-            else:
-                chunks = lead + (n_traj,) if dims else None
-            v = f.create_variable(name, dims + tdims, dtype=dtype, chunks=chunks)
-            for key, val in _attrs(name).items():
-                v.attrs[key] = val
-            out[name] = v
-        reduced: dict = {}  # reduction variables, created with the first point's results
-        for i in range(max(grid.points, 1)):
-            idx = grid.index(i)
-            total = reductions.empty() if reductions is not None else None
-            for c, (lo, hi) in enumerate(bounds):
-                if check is not None:
-                    check()
-                k = i * len(bounds) + c
-                start, arrays = store.read(k)
-                stop = start + arrays["clip_count"].shape[0]
-                if (start, stop) != (lo, hi):
-                    raise RuntimeError(
-                        f"checkpoint chunk {k} holds trajectories {start}..{stop}, "
-                        f"expected {lo}..{hi}"
-                    )
-                for name in names:
-                    out[name][(*idx, slice(start, stop))] = arrays[name]
-                if total is not None:
-                    parts = {
-                        key[len(_PARTIAL_PREFIX) :]: a
-                        for key, a in arrays.items()
-                        if key.startswith(_PARTIAL_PREFIX)
-                    }
-                    total.merge(reductions.from_arrays(parts))
-                if on_chunk is not None:
-                    on_chunk(i, idx, start, arrays)
-                del arrays
+                tdims += (COMPONENTS[name][0],)
+                chunks += (_width(name),)
+        else:
+            chunks = lead + (n_traj,) if dims else None
+        v = f.create_variable(name, dims + tdims, dtype=dtype, chunks=chunks)
+        for key, val in _attrs(name).items():
+            v.attrs[key] = val
+        out[name] = v
+    reduced: dict = {}  # reduction variables, created with the first point's results
+    for i in range(max(grid.points, 1)):
+        idx = grid.index(i)
+        total = reductions.empty() if reductions is not None else None
+        for c, (lo, hi) in enumerate(bounds):
+            if check is not None:
+                check()
+            k = i * len(bounds) + c
+            start, arrays = store.read(k)
+            stop = start + arrays["clip_count"].shape[0]
+            if (start, stop) != (lo, hi):
+                raise RuntimeError(
+                    f"checkpoint chunk {k} holds trajectories {start}..{stop}, expected {lo}..{hi}"
+                )
+            for name in names:
+                out[name][(*idx, slice(start, stop))] = arrays[name]
             if total is not None:
-                _write_reduced(f, reduced, reductions.dataset(total, times), dims, idx)
-                del total
-        if finish is not None:
-            finish(f)
-    try:
-        os.replace(tmp, output)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise store.failure(output, 0, exc) from None
+                parts = {
+                    key[len(_PARTIAL_PREFIX) :]: a
+                    for key, a in arrays.items()
+                    if key.startswith(_PARTIAL_PREFIX)
+                }
+                total.merge(reductions.from_arrays(parts))
+            if on_chunk is not None:
+                on_chunk(i, idx, start, arrays)
+            del arrays
+        if total is not None:
+            _write_reduced(f, reduced, reductions.dataset(total, times), dims, idx)
+            del total
+    if finish is not None:
+        finish(f)
 
 
 def _attrs(name: str) -> dict:

@@ -1,6 +1,7 @@
 """A rich progress bar for long runs: trajectories done, trajectory-ms per second, ETA.
 
-Drawn on the given console only when it is a terminal and not ``quiet``.
+Drawn on the given console only when it is a terminal (or a Jupyter notebook with ipywidgets,
+which rich draws the bar with) and not ``quiet``.
 """
 
 from __future__ import annotations
@@ -8,6 +9,16 @@ from __future__ import annotations
 import time
 
 __all__ = ["TrajectoryProgress"]
+
+
+def _jupyter_bar(console) -> bool:
+    """Whether rich can draw a live bar in this Jupyter kernel (it needs ipywidgets, and
+    warns without it: then no bar is drawn)."""
+    if not console.is_jupyter:
+        return False
+    from importlib.util import find_spec
+
+    return find_spec("ipywidgets") is not None
 
 
 class TrajectoryProgress:
@@ -26,7 +37,7 @@ class TrajectoryProgress:
         )
 
         self.duration_ms = duration_ms
-        self.enabled = not quiet and console.is_terminal
+        self.enabled = not quiet and (console.is_terminal or _jupyter_bar(console))
         self.start = time.perf_counter()
         self.first: int | None = None
         self.bar = Progress(

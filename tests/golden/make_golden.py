@@ -16,7 +16,7 @@ from nanorotor import parse_config, run_ensemble  # noqa: E402
 
 
 def main(outdir: Path) -> None:
-    from nanorotor.sweep import run_sweep
+    from nanorotor.sweeps import run_sweep
 
     outdir.mkdir(parents=True, exist_ok=True)
     for name, data in CASES.items():

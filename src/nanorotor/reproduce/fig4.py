@@ -71,7 +71,7 @@ def run(
         ext[1], out / "fig4a_extended_halfstep.nc", workers=workers, progress=progress
     )
     # panel (b): one ensemble per theta, on the sweep machinery (local cores by default)
-    from ..sweep import run_sweep
+    from ..sweeps import run_sweep
 
     base = paper_config(
         run={"trajectories": trajectories, "seed": seed},
