@@ -113,6 +113,63 @@ CASES: dict[str, dict] = {
         "run": {**_RUN, "trajectories": 2, "duration": "10 us", "method": "reference"},
         "output": {**_OUT, "variables": ["energy"]},
     },
+    # general rigid bodies (the quaternion engine): an ellipsoid, a sphere cluster, a body given
+    # by its tensors at pressure with shot noise, and a chi schedule
+    "rigid_ellipsoid": {
+        "particle": {
+            "shape": "ellipsoid",
+            "semi_axes": ["150 nm", "90 nm", "60 nm"],
+            "density": "2200 kg/m^3",
+        },
+        "trap": {"ellipticity": 0.2},
+        "feedback": {"signal": "xi+eta+zeta", "strength": "1e9 s/m^2"},
+        "run": {**_RUN, "trajectories": 6},
+        "output": {**_OUT, "variables": ["energy", "quaternion", "mode_energy", "p_y"]},
+    },
+    "rigid_cluster": {
+        "particle": {
+            "shape": "cluster",
+            "spheres": [
+                {"center": ["-60 nm", "0 nm", "0 nm"], "radius": "60 nm"},
+                {"center": ["45 nm", "0 nm", "0 nm"], "radius": "45 nm"},
+                {"center": ["45 nm", "90 nm", "0 nm"], "radius": "45 nm"},
+            ],
+        },
+        "trap": {"ellipticity": 0.3},
+        "feedback": {"signal": "xi+eta", "strength": "1e9 s/m^2"},
+        "run": {**_RUN, "trajectories": 6},
+        "output": {**_OUT, "variables": ["energy", "mode_energy", "tip_z"]},
+    },
+    "rigid_pressure_shot": {
+        "particle": {
+            "shape": "rigid",
+            "mass": "2.06e-17 kg",
+            "moments_of_inertia": [1.0e-31, 0.8e-31, 0.3e-31],
+            "polarizability": [3.0e-32, 3.3e-32, 4.3e-32],
+            "feedback_length": "85 nm",
+        },
+        "trap": {"ellipticity": 0.2},
+        "feedback": {"signal": "xi+eta+zeta", "strength": "1e9 s/m^2"},
+        "environment": {"pressure": "1 Torr", "rotational_damping": [40.0, 60.0, 50.0]},
+        "noise": {"shot_noise": True},
+        "run": {**_RUN, "trajectories": 6},
+        "output": {**_OUT, "variables": ["energy", "quaternion"]},
+    },
+    "rigid_schedule": {
+        "particle": {
+            "shape": "ellipsoid",
+            "semi_axes": ["150 nm", "90 nm", "60 nm"],
+            "density": "2200 kg/m^3",
+        },
+        "trap": {"ellipticity": 0.2},
+        "feedback": {
+            "signal": "zeta",
+            "strength": "1e8 s/m^2",
+            "schedule": [{"time": "40 us", "strength": "4e8 s/m^2"}],
+        },
+        "run": {**_RUN, "trajectories": 4},
+        "output": {**_OUT, "variables": ["energy", "mode_energy"]},
+    },
 }
 
 #: a small sweep (two parameters, grid)
