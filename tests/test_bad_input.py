@@ -129,7 +129,7 @@ def test_bad_flag_or_file_is_refused(tmp_path, args, words):
 
 #: corruptions of a valid value: each makes the config invalid for the key it replaces
 BAD_VALUES = {
-    "feedback.signal": st.sampled_from(["PY", "zeta", "xi++eta", "", "py+py"]),
+    "feedback.signal": st.sampled_from(["PY", "zetta", "xi++eta", "", "py+py"]),
     "feedback.strength": st.sampled_from(["-1 s/m^2", "1e7 m", "fast", -5.0]),
     "run.trajectories": st.sampled_from([0, -3, 2.5, "many"]),
     "run.duration": st.sampled_from(["-1 ms", "0 s", "3 kg", "7 us"]),

@@ -359,7 +359,7 @@ def test_a_general_body_reduces_its_series_too(tmp_path):
     assert ds["quaternion"].dims == ("trajectory", "time", "component")
     for bad, says in (
         ({"statistics": ["quaternion"]}, "output.statistics.0"),
-        ({"variables": ["p45"]}, "symmetric tops"),
+        ({"variables": ["p45"]}, "p45 / px"),
     ):
         with pytest.raises(ConfigError, match=says):
             parse_config({**RIGID, "output": {**RIGID["output"], **bad}})

@@ -221,10 +221,36 @@ BAD = [
         {"particle": TABLE_BODY, "trap": {"angular_frequency": 2e6}},
         ["angular_frequency", "symmetric top"],
     ),
-    ({"particle": {"shape": "dumbbell"}, "feedback": {"signal": "zeta"}}, ["zeta", "general"]),
     (
-        {"particle": {"shape": "dumbbell"}, "output": {"variables": ["quaternion"]}},
-        ["quaternion", "general bodies"],
+        {
+            "particle": {"shape": "dumbbell"},
+            "run": {"engine": "symmetric"},
+            "feedback": {"signal": "zeta"},
+        },
+        ["zeta", "spin angle"],
+    ),
+    (
+        {
+            "particle": {"shape": "ellipsoid", "semi_axes": ["150 nm", "90 nm", "60 nm"]},
+            "run": {"engine": "symmetric"},
+        },
+        ["run.engine = 'symmetric'", "not a symmetric top"],
+    ),
+    (
+        {
+            "particle": {"shape": "dumbbell"},
+            "feedback": {"signal": "py", "delay": "1 us"},
+            "output": {"variables": ["quaternion"]},
+        },
+        ["feedback.delay", "quaternion", "no engine has both"],
+    ),
+    (
+        {
+            "particle": {"shape": "dumbbell"},
+            "run": {"engine": "symmetric"},
+            "output": {"variables": ["quaternion"]},
+        },
+        ["run.engine = 'symmetric'", "quaternion", "spin angle"],
     ),
     (
         {"particle": {**TABLE_BODY, "density": 2000}},
@@ -232,7 +258,11 @@ BAD = [
     ),
     ({"particle": {"shape": "rigid", "mass": 1e-17}}, ["needs moments_of_inertia"]),
     (
-        {"particle": {"shape": "dumbbell"}, "initial": {"quaternion": [1, 0, 0, 0]}},
+        {
+            "particle": {"shape": "dumbbell"},
+            "run": {"engine": "symmetric"},
+            "initial": {"quaternion": [1, 0, 0, 0]},
+        },
         ["initial.quaternion", "singular"],
     ),
     (
@@ -245,7 +275,7 @@ BAD = [
             "environment": {"pressure": "1e-3 Torr", "rotational_damping": [1, 1, 1]},
             "run": {"method": "reference"},
         },
-        ["run.method = 'reference'", "without noise"],
+        ["run.method = 'reference'", "noiseless"],
     ),
     (
         {"particle": TABLE_BODY, "initial": {"alpha": 0.1, "beta": 1.5}},
@@ -276,7 +306,7 @@ BAD = [
     ),
     (
         {"particle": TABLE_BODY, "feedback": {"signal": "py", "delay": "1 us"}},
-        ["feedback.delay", "ideal, instantaneous detector"],
+        ["feedback.delay", "not yet in the general engine"],
     ),
 ]
 

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from .rigid_system import RigidSystem
 from .trap import Trap
 from .units import to_si
-from .variables import RIGID_ONLY_VARIABLES, SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES
+from .variables import SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES
 
 __all__ = [
     "Config",
@@ -445,6 +445,8 @@ class RunConfig(_Section):
     integrator: Literal[tuple(COMPOSITIONS)] = DEFAULT_COMPOSITION.name  # type: ignore[valid-type]
     steps_per_period: float | None = Field(default=None, gt=0)
     chunk_size: int = Field(default=256, ge=1)
+    #: which engine runs the body (nanorotor.engines); absent: "auto"
+    engine: Literal["auto", "symmetric", "general"] | None = None
 
 
 OUTPUT_VARIABLES = SERIES_VARIABLES
@@ -547,58 +549,14 @@ class Config(_Section):
 
     @model_validator(mode="after")
     def _shape_fits(self) -> Config:
-        """What the symmetric-top engine and the general-body engine each support."""
-        fb, p = self.feedback, self.particle
+        """The engine that runs this config (nanorotor.engines: one table of what each engine
+        has), then what the physics of the body needs."""
+        from .engines import choose_engine
+
+        choose_engine(self)
+        p = self.particle
         if p.symmetric:
-            if fb.signal not in SIGNALS:
-                raise ValueError(
-                    f"feedback.signal = {fb.signal!r} is for general bodies (shape = "
-                    f"'ellipsoid', 'cluster' or 'rigid'); a {p.shape} takes {', '.join(SIGNALS)}"
-                )
-            rigid_only = [v for v in self.output.variables if v in RIGID_ONLY_VARIABLES]
-            if rigid_only:
-                raise ValueError(
-                    f"output.variables {rigid_only} are for general bodies (the symmetric-top "
-                    f"engine does not track the spin angle); for the same particle use "
-                    f"shape = 'cluster' (a dumbbell) or 'ellipsoid'"
-                )
-            i = self.initial
-            if i is not None and i.by_quaternion:
-                w, x, y, z = i.unit_quaternion()
-                if abs(1.0 - 2.0 * (x * x + y * y)) > 1.0 - 1e-12:  # R_zz = cos(beta) = +-1
-                    raise ValueError(
-                        f"initial.quaternion = {i.quaternion} puts the symmetry axis along lab z "
-                        "(beta = 0 or pi), where the symmetric-top engine's Euler angles are "
-                        "singular; tilt it slightly"
-                    )
-            if self.environment.rotational_damping is not None:
-                raise ValueError(
-                    f"environment.rotational_damping is for general bodies; a {p.shape}'s gas "
-                    "damping follows from its shape and the gas"
-                )
             return self
-        unsupported = [
-            key
-            for key, on in (
-                ("feedback.detector", fb.detector != "ideal"),
-                ("feedback.delay", fb.delay > 0),
-                ("feedback.detection_noise", fb.detection_noise > 0),
-                ("feedback.clip_modulation = false", not fb.clip_modulation),
-            )
-            if on
-        ]
-        if self.run.method == "reference" and (
-            self.environment.pressure > 0 or self.noise.shot_noise
-        ):
-            raise ValueError(
-                "run.method = 'reference' integrates a general body without noise (DOP853): "
-                "with environment.pressure > 0 or noise.shot_noise use run.method = 'fast'"
-            )
-        if unsupported:
-            raise ValueError(
-                f"{', '.join(unsupported)}: the general-body engine models an ideal, "
-                f"instantaneous detector; shape = {p.shape!r} needs the defaults"
-            )
         if _isotropic(p):
             raise ValueError(
                 f"particle: this {p.shape} has an isotropic polarizability (a sphere): the light "
@@ -623,11 +581,6 @@ class Config(_Section):
                         f"environment.pressure = {env.pressure:g} Pa: {exc}; or give "
                         "environment.rotational_damping"
                     ) from None
-        if self.initial is not None and not self.initial.by_quaternion:
-            raise ValueError(
-                f"initial: a {p.shape} body's state is given by quaternion and "
-                "body_angular_velocity (the Euler angles are the symmetric top's)"
-            )
         if self.trap.angular_frequency is not None:
             raise ValueError(
                 "trap.angular_frequency is the symmetric top's shortcut; a general body's "
@@ -635,6 +588,14 @@ class Config(_Section):
                 "(or power and numerical_aperture)"
             )
         return self
+
+    @property
+    def engine(self) -> str:
+        """The engine that runs this config: "symmetric" (the symmetric top's fast path) or
+        "general" (any rigid body), by ``run.engine`` and :data:`nanorotor.engines.FEATURES`."""
+        from .engines import choose_engine
+
+        return choose_engine(self)
 
     @model_validator(mode="after")
     def _detector_needs_linear(self) -> Config:
@@ -688,11 +649,6 @@ class Config(_Section):
         out = self.output
         traces = {"p45", "px"} & {*out.variables, *(out.statistics or ()), *(out.final or ())}
         traces |= {"p45", "px"} & set(out.psd or ())
-        if traces and not self.particle.symmetric:
-            raise ValueError(
-                f"output {', '.join(sorted(traces))}: the detector traces are computed for "
-                f"symmetric tops (dumbbell, spheroid), not for shape = {self.particle.shape!r}"
-            )
         if traces and self.feedback.detection_noise > 0 and self.trap.ellipticity != 0:
             raise ValueError(
                 f"output {', '.join(sorted(traces))} with feedback.detection_noise needs linear "
@@ -706,7 +662,7 @@ class Config(_Section):
         """The physical system this config describes: a :class:`~nanorotor.system.System` for
         the symmetric tops, a :class:`~nanorotor.rigid_system.RigidSystem` for other shapes."""
         env = self.environment
-        if not self.particle.symmetric:
+        if self.engine == "general":
             return self._rigid_system()
         particle, trap, feedback = self.particle.build(), self.trap.build(), self.feedback.build()
         if feedback.detector != "ideal":
@@ -733,9 +689,20 @@ class Config(_Section):
 
         env, fb = self.environment, self.feedback
         damping = env.rotational_damping
+        particle, trap = self.particle.build(), self.trap.build()
+        if self.particle.symmetric:  # a symmetric top on the general engine
+            from .rigid_system import RigidParticle, symmetric_top_trap
+
+            top = System(
+                particle, trap, temperature=env.temperature, environment=self._environment()
+            )
+            gamma_perp, gamma_axial = top.gas_damping
+            damping = (gamma_perp, gamma_perp, gamma_axial)
+            trap = symmetric_top_trap(particle, trap)
+            particle = RigidParticle.from_symmetric_top(particle, self.particle.shape)
         return RigidSystem(
-            self.particle.build(),
-            self.trap.build(),
+            particle,
+            trap,
             RigidFeedback(
                 fb.signal,
                 fb.strength,

@@ -18,7 +18,7 @@ from .models.rigid import RigidFeedback, RigidRotor
 from .system import Environment
 from .trap import Trap
 
-__all__ = ["RigidParticle", "RigidSystem"]
+__all__ = ["RigidParticle", "RigidSystem", "symmetric_top_trap"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +78,23 @@ class RigidParticle:
             rotation=tuple(tuple(float(x) for x in row) for row in body.rotation_matrix),
             polarizability_error=float(body.polarizability_error),
             **geometry,
+        )
+
+    @classmethod
+    def from_symmetric_top(cls, particle, shape: str) -> RigidParticle:
+        """A symmetric top (:class:`nanorotor.particle.Dumbbell` or ``Spheroid``) as a general
+        body: moments (I_perp, I_perp, I_axial) and polarizability diag(a_perp, a_perp, a_par)
+        (real parts) with the symmetry axis along body z, its feedback length R. Its gas
+        damping is the symmetric top's (the config passes it as the rotational damping)."""
+        a_perp, a_par = (float(complex(a).real) for a in particle.polarizability)
+        I_perp, I_axial = particle.moment_of_inertia_perp, particle.moment_of_inertia_axial
+        return cls(
+            float(particle.mass),
+            (float(I_perp), float(I_perp), float(I_axial)),
+            ((a_perp, 0.0, 0.0), (0.0, a_perp, 0.0), (0.0, 0.0, a_par)),
+            float(particle.feedback_length),
+            shape=shape,
+            density=float(particle.density),
         )
 
     @classmethod
@@ -227,6 +244,19 @@ class RigidSystem:
         from dataclasses import replace
 
         return replace(self, **changes)
+
+
+def symmetric_top_trap(particle, trap: Trap) -> Trap:
+    """The trap of a symmetric top on the general engine: ``trap.angular_frequency`` (the
+    symmetric top's shortcut, omega without a field) becomes the field amplitude E0 that gives
+    that depth, A = (a_par - a_perp) E0^2 / 4 = I_perp omega^2 / 2; otherwise the trap as is."""
+    if trap.angular_frequency is None:
+        return trap
+    from dataclasses import replace
+
+    depth = trap.depth(particle.polarizability_anisotropy, particle.moment_of_inertia_perp)
+    e0 = math.sqrt(4.0 * depth / particle.polarizability_anisotropy)
+    return replace(trap, angular_frequency=None, electric_field=e0)
 
 
 def _diagonal_rates(G: np.ndarray, shape: str) -> tuple[float, float, float]:

@@ -910,12 +910,30 @@ def normal_mode_frequencies(rotor: RigidRotor, spin_rate: float = 0.0) -> np.nda
     return w[::2].copy()
 
 
-def _nearest_equilibrium(rotor: RigidRotor, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _nearest_equilibrium(
+    rotor: RigidRotor, R: np.ndarray, free_axis: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(e, phi): the index of the nearest equilibrium R0_e = F_e R0 and the rotation vector phi
-    with R = exp([phi]_x) R0_e."""
+    with R = exp([phi]_x) R0_e.
+
+    ``free_axis`` k (a body with a free rotation about lab axis k at equilibrium, a symmetric
+    top's spin): the rotation about that axis is unbounded, so phi is the swing part alone --
+    the least rotation exp([phi]_x) that carries e_k to R R0_e^T e_k (phi . e_k = 0; the
+    swing-twist decomposition R R0_e^T = exp([phi]_x) twist(e_k)) -- and the nearest
+    equilibrium is the one whose axis k is nearest."""
     R = np.asarray(R, dtype=float)
     eq = equilibrium_rotations(rotor)
     Q = np.einsum("...ij,ekj->...eik", R, eq)  # R R0_e^T for each equilibrium e
+    if free_axis is not None:
+        k = free_axis
+        e = np.argmax(Q[..., :, k, k], axis=-1)
+        Qn = np.take_along_axis(Q, e[..., None, None, None], axis=-3)[..., 0, :, :]
+        u = Qn[..., :, k]  # where e_k went
+        c = np.cross(np.eye(3)[k], u)
+        s = np.linalg.norm(c, axis=-1)
+        angle = np.arctan2(s, u[..., k])
+        ok = s > 1e-300
+        return e, c * np.where(ok, angle / np.where(ok, s, 1.0), 1.0)[..., None]
     e = np.argmax(np.trace(Q, axis1=-2, axis2=-1), axis=-1)
     Qn = np.take_along_axis(Q, e[..., None, None, None], axis=-3)[..., 0, :, :]
     tr_n = np.trace(Qn, axis1=-2, axis2=-1)
@@ -940,6 +958,10 @@ def small_rotation(rotor: RigidRotor, R: np.ndarray) -> np.ndarray:
     return _nearest_equilibrium(rotor, R)[1]
 
 
+#: a mode slower than this fraction of the fastest is a free rotation (mode_energies)
+FREE_AXIS_RATIO = 1e-6
+
+
 def mode_energies(rotor: RigidRotor, q: np.ndarray, pi: np.ndarray) -> np.ndarray:
     """Small-angle energies of the three libration modes (..., 3) (K), ordered as rotations about
     lab x, y, z (Eq. R10'). The state is first mapped onto the principal equilibrium R0 by the
@@ -947,11 +969,17 @@ def mode_energies(rotor: RigidRotor, q: np.ndarray, pi: np.ndarray) -> np.ndarra
     V from :func:`libration_modes`, a = V^-1 phi, a' = V^-1 (R0 Omega) and
     E_k = (a_k'^2 + omega_k^2 a_k^2)/2 / k_B. R0 Omega (the body angular velocity carried to the
     equilibrium) makes the kinetic part exact, sum_k a_k'^2 / 2 = T, so the sum of the E_k is eps
-    up to the anharmonic part of U, O(k_B T / K) relative."""
+    up to the anharmonic part of U, O(k_B T / K) relative.
+
+    A body with one free axis (omega_k = 0: a symmetric top's spin about its axis, a collinear
+    cluster) has no bounded angle about it: phi is then the swing of that axis alone
+    (:func:`_nearest_equilibrium`), so the other two modes are its librations and E_k of the
+    free mode is the kinetic energy of the spin (constant without torque about the axis)."""
     R = rotation_matrix(q)
     w, V = libration_modes(rotor)
     Vi = np.linalg.inv(V)
-    e, phi = _nearest_equilibrium(rotor, R)
+    free = np.flatnonzero(w <= FREE_AXIS_RATIO * np.max(w))
+    e, phi = _nearest_equilibrium(rotor, R, int(free[0]) if free.size == 1 else None)
     phi = phi * np.diagonal(_FLIPS[e], axis1=-2, axis2=-1)
     R0 = equilibrium_rotations(rotor)[0]
     om = (np.asarray(pi, dtype=float) / rotor.inertia) @ R0.T

@@ -1,0 +1,157 @@
+"""One model, two engines: the table of what each engine has, the automatic choice, and the
+symmetric top on the general engine against its own fast path (second route: the symmetric-top
+engine on the same state; the same gas damping, shot noise and small-angle frequencies)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import nanorotor
+from nanorotor.config import ConfigError, parse_config
+from nanorotor.engines import FEATURES, choose_engine, features_markdown
+from nanorotor.rigid_system import RigidSystem
+from nanorotor.system import System
+
+DOCS = Path(__file__).parents[1] / "docs"
+
+STATE = {"quaternion": [0.9, 0.1, 0.35, 0.2], "body_angular_velocity": [2e5, -1e5, 3e5]}
+BASE = {
+    "feedback": {"signal": "xi+eta", "strength": "1e9 s/m^2"},
+    "trap": {"ellipticity": 0.3},
+    "initial": STATE,
+    "run": {"trajectories": 2, "duration": "200 us", "seed": 1},
+    "output": {"sample_interval": "10 us", "variables": ["energy", "p_y", "p_z", "tip_z"]},
+}
+ELLIPSOID = {"shape": "ellipsoid", "semi_axes": ["150 nm", "90 nm", "60 nm"]}
+
+
+def test_the_docs_hold_the_table_of_the_code():
+    assert features_markdown() in (DOCS / "rigid_body.md").read_text()
+
+
+def test_every_row_is_missing_from_exactly_one_engine():
+    for f in FEATURES:
+        assert f.symmetric != f.general, f.name
+        assert f.why
+
+
+@pytest.mark.parametrize(
+    "data, engine",
+    [
+        ({}, "symmetric"),  # the paper's dumbbell
+        (
+            {
+                "particle": {
+                    "shape": "spheroid",
+                    "semi_axis_long": 1.7e-7,
+                    "semi_axis_short": 8.5e-8,
+                }
+            },
+            "symmetric",
+        ),
+        ({"particle": ELLIPSOID}, "general"),
+        ({"output": {"variables": ["energy", "quaternion", "mode_energy"]}}, "general"),
+        ({"feedback": {"signal": "xi+eta+zeta", "strength": 1e8}}, "general"),
+        ({"initial": {"quaternion": [1, 0, 0, 0]}}, "general"),  # axis along lab z
+        ({"run": {"engine": "general"}}, "general"),
+        ({"run": {"engine": "symmetric"}}, "symmetric"),
+        ({"feedback": {"signal": "py", "strength": 1e8, "delay": "1 us"}}, "symmetric"),
+    ],
+)
+def test_auto_takes_the_symmetric_fast_path_where_it_applies(data, engine):
+    cfg = parse_config(data)
+    assert choose_engine(cfg) == engine == cfg.engine
+    want = RigidSystem if engine == "general" else System
+    assert isinstance(cfg.system(), want)
+
+
+def test_the_default_engine_stays_out_of_the_resolved_config():
+    """Results files and checkpoints of today name the same resolved config."""
+    assert "engine" not in parse_config({}).to_toml_dict()["run"]
+
+
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        (
+            {"particle": ELLIPSOID, "run": {"engine": "symmetric"}},
+            ["run.engine = 'symmetric'", "not a symmetric top"],
+        ),
+        (
+            {"run": {"engine": "general"}, "feedback": {"detection_noise": "1e3 1/s^2/Hz"}},
+            ["run.engine = 'general'", "feedback.detection_noise"],
+        ),
+        (
+            {"run": {"engine": "general", "method": "reference"}, "noise": {"shot_noise": True}},
+            ["run.engine = 'general'", "SDE reference", "noiseless"],
+        ),
+    ],
+)
+def test_a_forced_engine_is_refused_with_the_reason(data, words):
+    with pytest.raises(ConfigError) as err:
+        parse_config(data)
+    for w in words:
+        assert w in str(err.value)
+
+
+@pytest.mark.parametrize("extra", [{}, {"trap.angular_frequency": 2.19e6}], ids=["laser", "omega"])
+@pytest.mark.parametrize("signal", ["xi+eta", "none"])
+def test_a_symmetric_top_on_the_general_engine_follows_its_fast_path(extra, signal):
+    """The same (hot, 7,500 K) state on both engines at 40 steps per period: energy within 1e-8
+    (relative) and p_y, p_z, tip_z within 1e-8 over 0.2 ms (at the default steps each engine's
+    own error at such a state is ~1e-6, docs/integrator.md: the engines converge to one
+    solution)."""
+    over = {**extra, "feedback.signal": signal, "run.steps_per_period": 40}
+    a = nanorotor.simulate(BASE, {**over, "run.engine": "symmetric"}, progress=False)
+    b = nanorotor.simulate(BASE, {**over, "run.engine": "general"}, progress=False)
+    e = a["energy"].values
+    assert np.all(e > 1.0)  # a real libration, not a state at rest
+    assert np.max(np.abs(b["energy"].values - e) / e) < 1e-8
+    for v in ("p_y", "p_z", "tip_z"):
+        assert np.max(np.abs(b[v].values - a[v].values)) < 1e-8, v
+
+
+def test_the_general_system_of_a_symmetric_top_has_its_physics():
+    """Small-angle frequencies, gas damping and shot-noise heating of the converted body equal
+    the symmetric top's own formulas."""
+    data = {
+        "trap": {"ellipticity": 0.3},
+        "environment": {"pressure": "1e-3 Torr"},
+        "noise": {"shot_noise": True},
+    }
+    sym = parse_config(data).system()
+    gen = parse_config({**data, "run": {"engine": "general"}}).system()
+    assert isinstance(sym, System) and isinstance(gen, RigidSystem)
+    w_x, w_y, w_z = gen.libration_frequencies
+    assert w_x == pytest.approx(0.0, abs=1e-6 * sym.omega)  # the free spin about the axis
+    assert sorted([w_y, w_z]) == pytest.approx(sorted([sym.omega_xi, sym.omega_eta]), rel=1e-12)
+    g_perp, g_axial = sym.gas_damping
+    assert gen.gas_damping == (g_perp, g_perp, g_axial)
+    assert gen.shot_noise_heating_rate == pytest.approx(sym.shot_noise_heating_rate, rel=1e-10)
+
+
+def test_omega_given_sets_the_field_of_the_general_engine():
+    sym = parse_config({"trap": {"angular_frequency": 2.5e6}}).system()
+    gen = parse_config({"trap": {"angular_frequency": 2.5e6}, "run": {"engine": "general"}})
+    assert max(gen.system().libration_frequencies) == pytest.approx(sym.omega, rel=1e-12)
+
+
+def test_quaternion_and_mode_energy_of_the_dumbbell():
+    """Asked for, the dumbbell runs on the general engine. Its energy is the symmetric top's
+    (the spin about the axis left out): at small angles the sum of the two librations' mode
+    energies (lab y, z); the lab-x mode of the symmetric top is the free spin, whose energy the
+    trap cannot change (constant in time)."""
+    ds = nanorotor.simulate(
+        {**BASE, "initial": None, "environment": {"temperature": 1.0}},
+        {"output.variables": ["energy", "quaternion", "mode_energy"]},
+        progress=False,
+    )
+    q = ds["quaternion"].values
+    assert np.allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-12)
+    e, modes = ds["energy"].values, ds["mode_energy"].values
+    # at 1 K the librations are ~5e-3 rad: the quadratic form is the energy up to the
+    # anharmonic part, O(k_B T / K) ~ 3e-5 relative (measured 3e-5 .. 7e-5)
+    assert np.allclose(modes[..., 1] + modes[..., 2], e, rtol=3e-4)
+    spin = modes[..., 0]
+    assert np.allclose(spin, spin[:, :1], rtol=1e-9)
