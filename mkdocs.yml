@@ -1,4 +1,5 @@
 # The documentation site: `pip install ".[docs]" && mkdocs build --strict` writes it to site/.
+# The gallery notebooks (docs/gallery/*.py, jupytext percent format) are executed by every
 # build; a cell that raises fails the build (allow_errors: false).
 site_name: nanorotor
 site_description: >-
@@ -18,7 +19,14 @@ theme:
 
 nav:
   - Getting started: index.md
-
+  - Gallery:
+      - gallery/index.md
+      - Cooling the paper's dumbbell: gallery/cooling_dumbbell.py
+      - One trajectory, early and late: gallery/single_trajectory.py
+      - An asymmetric trimer: gallery/trimer.py
+      - A sweep and its heat map: gallery/sweep_heatmap.py
+      - Spectrum against small-angle theory: gallery/spectrum.py
+      - Detector signals: gallery/detection_signals.py
   - Physics: physics.md
   - Reproduction of the paper: reproduction.md
   - The fast integrator: integrator.md
@@ -60,6 +68,7 @@ markdown_extensions:
 plugins:
   - search
   - mkdocs-jupyter:
+      include: ["gallery/*.py"]
       execute: true
       allow_errors: false
       # every build runs every notebook against the code as it is now

@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 import math
-import runpy
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -302,15 +299,3 @@ def test_calibration_round_trip():
     py, pz = dipole_components(axis_from_angles(a, b))
     np.testing.assert_allclose(py_m, py, rtol=1e-3)
     np.testing.assert_allclose(pz_m, pz, rtol=1e-3)
-
-
-def test_example_script_writes_png(tmp_path: Path):
-    script = Path(__file__).resolve().parents[1] / "examples" / "detection_signals.py"
-    out = tmp_path / "sig.png"
-    argv = sys.argv
-    try:
-        sys.argv = [str(script), str(out)]
-        runpy.run_path(str(script), run_name="__main__")
-    finally:
-        sys.argv = argv
-    assert out.exists() and out.stat().st_size > 10_000
