@@ -196,7 +196,7 @@ def _symmetric_top_quantities(cfg: Config, s) -> dict[str, Quantity]:
         "moments_of_inertia": ([s.inertia_perp, s.inertia_perp, s.inertia_axial], "kg m^2"),
         "polarizability": ([[a_x, 0.0, 0.0], [0.0, a_x, 0.0], [0.0, 0.0, a_z]], "C m^2/V"),
         # at equilibrium n || lab x: the spin about x is free, eta rotates about y, xi about z
-        "libration_frequencies": ([0.0, s.omega_eta, s.omega_xi], "rad/s"),
+        "libration_frequencies": (list(s.libration_frequencies), "rad/s"),
         "moment_of_inertia_perp (I_x)": (s.inertia_perp, "kg m^2"),
         "moment_of_inertia_axial (I_z)": (s.inertia_axial, "kg m^2"),
         "polarizability_perp (alpha_x)": (a_x, "C m^2/V"),

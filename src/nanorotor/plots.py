@@ -1,17 +1,43 @@
-"""Figures of results files (matplotlib, Agg backend: no display needed)."""
+"""Figures of results files, written to disk (the command line's and ``reproduce``'s).
+
+The figures are :class:`matplotlib.figure.Figure` objects made without pyplot (:data:`plt`):
+no display is needed and no backend is selected, so importing this module in a notebook
+leaves its inline backend alone. The drawing of each panel is in :mod:`nanorotor.plot`.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
-import matplotlib
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+from . import plot
 
-__all__ = ["plot_run_summary", "plot_single_trajectory", "plot_detector_signals"]
+__all__ = ["plt", "plot_run_summary", "plot_single_trajectory", "plot_detector_signals"]
+
+
+class _FileFigures:
+    """pyplot's ``subplots`` and ``close`` for figures that are only saved to files: a
+    :class:`~matplotlib.figure.Figure` outside pyplot (saved through the Agg canvas), so no
+    backend is switched or needed."""
+
+    @staticmethod
+    def subplots(
+        nrows: int = 1, ncols: int = 1, *, figsize=None, constrained_layout=None, **kwargs: Any
+    ):
+        fig = Figure(figsize=figsize, layout="constrained" if constrained_layout else None)
+        return fig, fig.subplots(nrows, ncols, **kwargs)
+
+    @staticmethod
+    def close(fig: Figure) -> None:
+        fig.clear()
+
+
+#: the file figures' factory, used as ``plt.subplots(...)`` / ``plt.close(fig)``
+plt = _FileFigures()
 
 
 def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.0) -> Path:
@@ -21,59 +47,18 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
     ``energy_final``): then no per-trajectory series is read, only a column of it for the
     t = 0 histogram when ``energy`` is also written; else from the ``energy`` series."""
     path = Path(path)
-    t_ms = ds["time"].values * 1e3
     N = ds.sizes["trajectory"]
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
-    if "energy_mean" in ds and "energy_std" in ds:
-        mean = ds["energy_mean"].values
-        sem = ds["energy_std"].values / np.sqrt(N)
-    else:
-        e = ds["energy"]
-        mean = e.mean("trajectory").values
-        sem = e.std("trajectory").values / np.sqrt(N)
-    ax0.plot(t_ms, mean, color="C0")
-    ax0.fill_between(t_ms, mean - sem, mean + sem, color="C0", alpha=0.3, lw=0)
-    ax0.set_xlabel("time (ms)")
-    ax0.set_ylabel(r"$\langle\varepsilon\rangle$ (K)")
+    plot.energy(ds, ax0, band="sem")
     ax0.set_title(f"ensemble mean of {N} trajectories")
-    e0 = ds["energy"].isel(time=0).values if "energy" in ds else None
-    if "energy_final" in ds:
-        e1 = ds["energy_final"].values
-    elif "energy" in ds:
-        e1 = ds["energy"].isel(time=-1).values
-    else:
-        e1 = None
-    shown = [e for e in (e0, e1) if e is not None]
-    hi = np.percentile(np.concatenate(shown), 99.5) if shown else 5 * temperature
-    bins = np.linspace(0, hi, 40)
-    if e0 is not None:
-        ax1.hist(e0, bins=bins, density=True, alpha=0.5, label=f"t = 0 (mean {e0.mean():.0f} K)")
-    if e1 is not None:
-        ax1.hist(
-            e1,
-            bins=bins,
-            density=True,
-            alpha=0.5,
-            label=f"t = {t_ms[-1]:g} ms (mean {e1.mean():.3g} K)",
-        )
-    x = np.linspace(0, hi, 200)
-    ax1.plot(
-        x,
-        x * np.exp(-x / temperature) / temperature**2,
-        "k--",
-        lw=1,
-        label=rf"$\varepsilon e^{{-\varepsilon/{temperature:g}\,K}}$ (4 DOF)",
-    )
-    ax1.plot(
-        x,
-        np.exp(-x / temperature) / temperature,
-        "k:",
-        lw=1,
-        label=rf"$e^{{-\varepsilon/{temperature:g}\,K}}$ (2 DOF)",
-    )
-    ax1.set_xlabel(r"$\varepsilon$ (K)")
-    ax1.set_ylabel(r"$D(\varepsilon)$ (1/K)")
-    ax1.legend(fontsize=8)
+    samples = []
+    if "energy" in ds:
+        e0 = ds["energy"].isel(time=0).values
+        samples.append((e0, f"t = 0 (mean {e0.mean():.0f} K)"))
+    if "energy_final" in ds or "energy" in ds:
+        e1, t1 = plot.sample_values(ds, "energy", -1)
+        samples.append((e1, f"t = {t1 * 1e3:g} ms (mean {e1.mean():.3g} K)"))
+    plot.draw_histograms(ax1, samples, temperature, (4, 2))
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -101,6 +101,13 @@ class System:
         return eta_frequency(self.omega, self.ellipticity)
 
     @property
+    def libration_frequencies(self) -> tuple[float, float, float]:
+        """(omega_x, omega_y, omega_z) (rad/s) about lab x, y, z at equilibrium (n along lab x):
+        (0, omega_eta, omega_xi); the spin about x is free. As
+        :attr:`nanorotor.rigid_system.RigidSystem.libration_frequencies` of a general body."""
+        return (0.0, self.omega_eta, self.omega_xi)
+
+    @property
     def potential_minimum(self) -> float:
         """U_min = -A cos^2 theta (J)."""
         return potential_minimum(self.depth, self.ellipticity)
