@@ -36,6 +36,7 @@ nav:
   - The general rigid body: rigid_body.md
   - Small-angle model: small_angle.md
   - Outputs: outputs.md
+  - Plotting results: plotting.md
   - Reliability: reliability.md
   - Sweeps and clusters: cluster.md
   - Performance: performance.md

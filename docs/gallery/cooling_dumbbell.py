@@ -17,7 +17,6 @@
 import math
 
 import matplotlib.pyplot as plt
-import numpy as np
 
 import nanorotor
 from nanorotor import plot
@@ -44,9 +43,8 @@ linear
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 4))
-plot.energy(linear, ax=ax, label="linear, p_y")
-plot.energy(elliptical, ax=ax, label="θ = 4π/32, ξξ̇ + ηη̇")
-ax.set_yscale("log")
+plot.energy(linear, ax=ax, band="quantile", log=True, color="C0", label="linear, p_y")
+plot.energy(elliptical, ax=ax, band="quantile", log=True, color="C1", label="θ = 4π/32, ξξ̇ + ηη̇")
 ax.legend()
 plt.show()
 
@@ -55,22 +53,25 @@ for name, ds in (("linear, p_y", linear), ("theta = 4 pi/32, xi+eta", elliptical
     e = ds["energy"]
     n = e.sizes["trajectory"]
     first, last = e.isel(time=0), e.isel(time=-1)
+    sem0, sem1 = float(first.std(ddof=1)) / n**0.5, float(last.std(ddof=1)) / n**0.5
     print(
-        f"{name:24s} <eps>(0) = {float(first.mean()):6.1f} ± {float(first.std()) / n**0.5:4.1f} K"
-        f"   <eps>(80 ms) = {float(last.mean()):7.2f} ± {float(last.std()) / n**0.5:5.2f} K"
+        f"{name:24s} <eps>(0) = {float(first.mean()):6.1f} ± {sem0:4.1f} K"
+        f"   <eps>(80 ms) = {float(last.mean()):7.2f} ± {sem1:5.2f} K"
     )
 
 # %% [markdown]
+# The ± are standard errors of the mean. The spread of ε is as large as its mean, so with 300
+# trajectories they are 20–25 K: the means agree with 602.5 K at the start and with the 300 K
+# below to about two of them (the reproduction's 12,000 trajectories bring them to 3–4 K).
+#
 # Under linear cooling the small-angle theory conserves A₋² − A₊², so the surviving mode keeps
 # a Boltzmann distribution of two degrees of freedom: ⟨ε⟩ → k_B T = 300 K (the paper: 312 K;
 # 12,000 trajectories here give 306.6 ± 2.9 K, see the reproduction page). Elliptical light
-# breaks that constant of motion and both modes cool, to ≈ 5 K after 80 ms. The final energies
-# of the linear run follow e^{−ε/300 K}:
+# breaks that constant of motion and both modes cool, to ≈ 5 K after 80 ms. In the linear run
+# the energies start with the Boltzmann law of four quadratic degrees of freedom,
+# ε e^{−ε/T}/T², and end with that of two, e^{−ε/T}/T:
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 4))
-plot.histogram(linear, time=-1, ax=ax)
-eps = np.linspace(0, float(linear["energy"].isel(time=-1).max()), 200)
-ax.plot(eps, np.exp(-eps / 300.0) / 300.0, "k--", label="e^{−ε/300 K}/300 K")
-ax.legend()
+plot.histogram(linear, time=[0, -1], ax=ax, dof=[4, 2])
 plt.show()

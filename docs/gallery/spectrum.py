@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import nanorotor
+from nanorotor import plot
 from nanorotor.models.small_angle import elliptical_frequencies
 
 theta = 4 * math.pi / 32
@@ -50,23 +51,26 @@ runs = {
 }
 
 fig, axes = plt.subplots(1, 2, figsize=(12, 4))
-for ax, variable in zip(axes, ("p_y_psd", "p_z_psd"), strict=True):
-    for T, ds in runs.items():
-        psd = ds[variable]
-        ax.semilogy(2 * math.pi * ds["frequency"] / 1e6, psd / psd.max(), label=f"{T:g} K")
-    for w, name in ((omega_xi, "ω_ξ"), (omega_eta, "ω_η")):
-        ax.axvline(w / 1e6, color="k", ls="--", lw=0.8)
-        ax.annotate(name, (w / 1e6, 1.5), ha="center")
-    ax.set(xlim=(1.4, 2.1), xlabel="angular frequency (10⁶ rad/s)", ylabel="PSD / its maximum")
-    ax.set_title(variable.removesuffix("_psd"))
-    ax.legend(loc="lower left")
+for ax, variable in zip(axes, ("p_y", "p_z"), strict=True):
+    plot.spectrum(runs[1.0], variable, ax=ax, theory=True, color="C0")
+    plot.spectrum(runs[300.0], variable, ax=ax, theory=False, color="C3")
+    ax.set_xlim(2.2e5, 3.2e5)
+    ax.legend(["1 K", "300 K"], loc="lower left")
+    ax.set_title(f"{variable}: dotted, the small-angle ω_k/2π about lab y (η) and z (ξ)")
 fig.tight_layout()
 plt.show()
 
+# %% [markdown]
+# The dotted lines are the run's own small-angle frequencies (`plot.libration_frequencies`,
+# from the config stored in the Dataset): ω_η about lab y and ω_ξ about lab z, the same numbers
+# as Eqs. 27–28 above. Where the peaks are:
+
 # %%
+w_x, w_y, w_z = plot.libration_frequencies(runs[1.0])
+print(f"config: omega_xi = {w_z:.5e}, omega_eta = {w_y:.5e} rad/s (Eqs. 27-28 above)")
 for T, ds in runs.items():
-    for variable, w in (("p_y_psd", omega_xi), ("p_z_psd", omega_eta)):
-        f = ds["frequency"].values
+    f = ds["frequency"].values
+    for variable, w in (("p_y_psd", w_z), ("p_z_psd", w_y)):
         peak = 2 * math.pi * f[int(np.argmax(ds[variable].values))]
         print(
             f"{T:5g} K  {variable}: peak {peak:.4e} rad/s, theory {w:.4e}, "

@@ -16,7 +16,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import nanorotor
-from nanorotor.cli import derived_quantities
 
 radii = np.array([85e-9, 70e-9, 60e-9])
 angle = math.radians(100.0)
@@ -39,12 +38,12 @@ config = {
     "run": {"trajectories": 50, "duration": "5 ms", "seed": 1},
     "output": {"sample_interval": "20 us", "variables": ["energy", "mode_energy"]},
 }
-q = derived_quantities(nanorotor.parse_config(config))
-moments = np.array(q["moments_of_inertia"][0])
-frequencies = np.array(q["libration_frequencies"][0])
-print("mass", f"{q['mass'][0]:.4e} kg")
+system = nanorotor.resolve_config(config).system()
+moments = np.array(system.particle.moments_of_inertia)
+frequencies = np.array(system.libration_frequencies)
+print(f"mass {system.particle.mass:.4e} kg")
 print("principal moments I_x, I_y, I_z", moments, "kg m^2")
-print("libration frequencies w_x, w_y, w_z", frequencies, "rad/s")
+print("small-angle libration frequencies about lab x, y, z", frequencies, "rad/s")
 
 # %% [markdown]
 # The moments by hand, as a check: each sphere contributes (2/5) m r² about its own centre plus
