@@ -45,6 +45,7 @@ nav:
 
 exclude_docs: |
   hooks.py
+  griffe_roles.py
 
 not_in_nav: |
   figures/summary_full_run.md
@@ -80,6 +81,8 @@ plugins:
         python:
           paths: [src]
           options:
+            extensions:
+              - docs/griffe_roles.py:SphinxRoles
             docstring_style: sphinx
             show_source: false
             show_root_heading: true

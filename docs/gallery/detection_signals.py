@@ -62,14 +62,15 @@ for ax, sig, key, dipole, slope, xlabel, name, qname in panels:
 plt.show()
 
 # %% [markdown]
-# Near equilibrium (α, η → 0) the homodyne term, linear in the scattered field, carries the
-# signal, and both detectors read their dipole component times a constant. Far from it the
-# scattered power |E_sc|², quadratic in the dipole, bends the curves away from the dashed lines.
-# The same signals can close the feedback loop (`[feedback] detector = "pbs45"` or `"split"`);
-# the linearity error at a given angle:
+# Both signals follow their dipole component over the whole turn, not only near equilibrium:
+# P45 is linear in p_y = n_x n_y (not in the angle), to better than 1 % even at 80°. The
+# homodyne part, 2 Re E_inc*·E_sc, carries about 94 % of P45 (90 % of Px); the scattered power
+# |E_sc|² adds the rest with nearly the same angular form. This is what lets the computed
+# signals close the feedback loop in place of p_y and p_z (`[feedback] detector = "pbs45"` or
+# `"split"`). The deviation from the linear law at a few angles:
 
 # %%
-for deg in (1, 5, 20):
+for deg in (1, 5, 20, 45, 80):
     a = math.radians(deg)
     s = detector_signals(
         np.array([a]), np.array([math.pi / 2]), particle=particle, trap=trap, offset=zd

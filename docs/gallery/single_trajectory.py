@@ -4,7 +4,8 @@
 # One thermal trajectory of the paper's dumbbell (ω = 2.19 × 10⁶ rad/s, linear polarisation
 # along x) cooled for 80 ms with the signal `py` and χ = 10⁷ s/m² — the paper's Fig. 2 and one
 # curve of Fig. 3(a). The tip of the long axis, (Y, Z)/2R in the plane transverse to the
-# polarisation, is drawn over 0.3 ms at the start and at the end.
+# polarisation, is drawn over 0.3 ms at the start and at the end, sampled every 0.1 µs (about
+# 30 samples a turn: coarser sampling draws each turn as a polygon whose chords fill the ring).
 
 # %%
 # %matplotlib inline
@@ -18,7 +19,7 @@ ds = nanorotor.simulate(
         "trap": {"angular_frequency": 2.19e6, "ellipticity": 0.0},
         "feedback": {"signal": "py", "strength": "1e7 s/m^2"},
         "run": {"trajectories": 1, "duration": "80 ms", "seed": 1},
-        "output": {"sample_interval": "0.5 us", "variables": ["tip_y", "tip_z", "energy"]},
+        "output": {"sample_interval": "0.1 us", "variables": ["tip_y", "tip_z", "energy"]},
     },
     progress=False,
 )

@@ -52,18 +52,18 @@ runs = {
 
 fig, axes = plt.subplots(1, 2, figsize=(12, 4))
 for ax, variable in zip(axes, ("p_y", "p_z"), strict=True):
-    plot.spectrum(runs[1.0], variable, ax=ax, theory=True, color="C0")
     plot.spectrum(runs[300.0], variable, ax=ax, theory=False, color="C3")
-    ax.set_xlim(2.2e5, 3.2e5)
-    ax.legend(["1 K", "300 K"], loc="lower left")
-    ax.set_title(f"{variable}: dotted, the small-angle ω_k/2π about lab y (η) and z (ξ)")
+    plot.spectrum(runs[1.0], variable, ax=ax, theory=True, color="C0")
+    ax.legend(ax.lines[:2], ["300 K", "1 K"], loc="lower left")
+    ax.set(xlim=(2.4e5, 3.5e5), title=variable)
 fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# The dotted lines are the run's own small-angle frequencies (`plot.libration_frequencies`,
-# from the config stored in the Dataset): ω_η about lab y and ω_ξ about lab z, the same numbers
-# as Eqs. 27–28 above. Where the peaks are:
+# The dotted lines are the run's own small-angle frequencies ω_k/2π (`plot.spectrum(...,
+# theory=True)` takes them from the config stored in the Dataset): ω_ξ about lab z (the peak of
+# p_y) and ω_η about lab y (the peak of p_z), the same numbers as Eqs. 27–28 above. Each signal
+# also shows the other mode's line, weaker, through the coupling ω_c. Where the peaks are:
 
 # %%
 w_x, w_y, w_z = plot.libration_frequencies(runs[1.0])

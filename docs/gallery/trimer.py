@@ -95,6 +95,12 @@ axes[0].set_ylabel("mean mode energy (K)")
 fig.tight_layout()
 plt.show()
 
+# %% [markdown]
+# With `xi+eta` the y and z librations cool at first, then stall near 1 K and warm again
+# slowly: the nonlinear coupling of the three librations feeds them from the lab-x mode, which
+# keeps its 300 K. The small-angle mode energies are also only approximate while the amplitudes
+# are large, hence the spikes in the first 0.1 ms.
+
 # %%
 for name, ds in (("xi+eta+zeta", all_three), ("xi+eta", two)):
     e = ds["mode_energy"].mean("trajectory")
