@@ -63,7 +63,9 @@ plt.show()
 # The dotted lines are the run's own small-angle frequencies ω_k/2π (`plot.spectrum(...,
 # theory=True)` takes them from the config stored in the Dataset): ω_ξ about lab z (the peak of
 # p_y) and ω_η about lab y (the peak of p_z), the same numbers as Eqs. 27–28 above. Each signal
-# also shows the other mode's line, weaker, through the coupling ω_c. Where the peaks are:
+# also shows the other mode's line, weaker, through the coupling ω_c; the small 1 K line of p_z
+# near 264 kHz is the combination 2ω_ξ − ω_η, from the cubic term of
+# p_z = n_x n_z ≈ η − η(ξ² + η²)/2. Where the peaks are:
 
 # %%
 w_x, w_y, w_z = plot.libration_frequencies(runs[1.0])
