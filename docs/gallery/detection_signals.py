@@ -9,10 +9,11 @@
 #   p_y = n_x n_y;
 # * Px, a split detector's difference along x, follows p_z = n_x n_z.
 #
-# The particle sits at its axial offset z_d, where the scattering force balances the gradient
-# force (radiation reaction on). Below, each signal against the angle that drives it, next to the
-# dipole component scaled by the small-angle calibration slope: the curves coincide where the
-# detection is linear.
+# The particle sits at its axial offset z_d (Appendix B: where the scattering force balances the
+# gradient force), and its dipole includes the radiation-reaction correction to the
+# polarizability (`detector_signals`' default). Below, each signal against the angle that drives
+# it, next to the dipole component scaled by the small-angle calibration slope: the curves
+# coincide where the detection is linear.
 
 # %%
 # %matplotlib inline
