@@ -10,7 +10,11 @@ not do: it is a symmetric top about its axis, whose lab-x libration is a free sp
 (a) The PSD of the signals xi = n_y, eta = n_z and zeta = m_z (n, m the long and middle axes) of
 thermal ensembles at 1 K (small angles) and 300 K, with the three small-angle frequencies marked:
 each signal's peak is the libration it measures (xi: about z, eta: about y, zeta: about x). At
-300 K the soft lab-x libration is shifted down by its anharmonicity.
+300 K the soft lab-x libration is shifted down by its anharmonicity. The figure shows the
+ensemble's Welch spectra (segments of FIGURE_SEGMENT, through ``outputs.psd`` as the ``[output]
+psd`` reduction computes them): a single trajectory's periodogram is a comb of sharp lines (the
+runs are noiseless), at 300 K one comb per trajectory. The reported peaks come from the
+full-length periodograms (``signal_psd``: resolution 1/duration = 500 Hz).
 
 (b) Parametric feedback on all three (``xi+eta+zeta``) beside feedback on two (``xi+eta``): the
 mean small-angle energy of each mode over time. With ``xi+eta`` the libration about lab x is not
@@ -26,6 +30,8 @@ import numpy as np
 import xarray as xr
 
 from ..config import Config, parse_config
+from ..outputs.psd import segment_samples
+from ..plot import libration_marks, welch_spectrum
 from ..plots import plt
 from .common import Summary, mean_sem, run_to_file
 
@@ -38,6 +44,8 @@ COOLING_DURATION = "10 ms"
 PSD_DURATION = "2 ms"
 PSD_TRAJECTORIES = 16
 PSD_TEMPERATURES = (1.0, 300.0)  #: K: small angles, and room temperature (anharmonic shifts)
+#: s: the Welch segment of the figure's spectra (the peaks come from the full-length ones)
+FIGURE_SEGMENT = 50e-6
 
 _BASE = {
     "particle": BODY,
@@ -95,7 +103,7 @@ def run(out: Path, trajectories: int = 100, seed: int = 1, workers=None, progres
     out.mkdir(parents=True, exist_ok=True)
     s = Summary("asymmetric")
     # (a) spectra of thermal ensembles: cold (small angles) and at room temperature
-    spectra, peaks = {}, {}
+    spectra, smooth, peaks = {}, {}, {}
     for temp in PSD_TEMPERATURES:
         psd_cfg = asymmetric_config(
             run={
@@ -112,11 +120,14 @@ def run(out: Path, trajectories: int = 100, seed: int = 1, workers=None, progres
         signals = signal_series(ds, psd_cfg)
         interval = psd_cfg.output.sample_interval
         spectra[temp] = {k: signal_psd(v, interval) for k, v in signals.items()}
+        nperseg = segment_samples(FIGURE_SEGMENT, interval)
+        smooth[temp] = {k: welch_spectrum(v, interval, nperseg) for k, v in signals.items()}
         peaks[temp] = {
             k: 2 * np.pi * _peak(*spectra[temp][k], expect_w / (2 * np.pi))
             for k, expect_w in _expected(psd_cfg).items()
         }
     expect = _expected(psd_cfg)
+    librations = psd_cfg.system().libration_frequencies
     # (b) cooling with three and with two signals
     cooling = {}
     for signal in ("xi+eta+zeta", "xi+eta"):
@@ -129,7 +140,7 @@ def run(out: Path, trajectories: int = 100, seed: int = 1, workers=None, progres
         cooling[signal] = run_to_file(
             cfg, out / f"asymmetric_{name}.nc", workers=workers, progress=progress
         )
-    _figure(out / "asymmetric.png", spectra, expect, cooling, trajectories)
+    _figure(out / "asymmetric.png", smooth, librations, cooling, trajectories)
     for temp in PSD_TEMPERATURES:
         for k, axis in (("zeta", "x"), ("eta", "y"), ("xi", "z")):
             got = peaks[temp][k]
@@ -154,21 +165,27 @@ def run(out: Path, trajectories: int = 100, seed: int = 1, workers=None, progres
     return s, ["asymmetric.png"]
 
 
-def _figure(path: Path, spectra, expect, cooling, trajectories: int) -> None:
+def _figure(path: Path, spectra, librations, cooling, trajectories: int) -> None:
+    """(a) the Welch spectra (segments of FIGURE_SEGMENT, mean over the ensemble) of xi, eta,
+    zeta with the small-angle frequencies about lab z, y, x marked in the signal's colour."""
     fig, grid = plt.subplots(2, 2, figsize=(12, 8))
     colors = {"xi": "C0", "eta": "C1", "zeta": "C2"}
     for ax, temp in zip(grid[0], PSD_TEMPERATURES, strict=True):
         top = max(float(p.max()) for _, p in spectra[temp].values())
         for k, (f, p) in spectra[temp].items():
-            ax.semilogy(f * 1e-3, p, color=colors[k], lw=0.8, label=k)
-        for k, wk in expect.items():
-            ax.axvline(wk / (2 * np.pi) * 1e-3, color=colors[k], ls=":", lw=1)
-        ax.set_xlim(0, 1.3 * max(expect.values()) / (2 * np.pi) * 1e-3)
-        ax.set_ylim(top * 1e-8, top * 3)
+            ax.semilogy(f[1:] * 1e-3, p[1:], color=colors[k], lw=0.8, label=k)
+        # about lab x, y, z: measured by zeta, eta, xi
+        libration_marks(
+            ax, librations, unit=1e3, colors=(colors["zeta"], colors["eta"], colors["xi"])
+        )
+        ax.set_xlim(0, 1.3 * max(librations) / (2 * np.pi) * 1e-3)
+        ax.set_ylim(top * 1e-6, top * 3)
         ax.set_xlabel("frequency (kHz)")
         ax.set_ylabel("PSD (1/Hz)")
         ax.set_title(
-            f"(a) {temp:g} K thermal: PSD of xi, eta, zeta; dotted: small-angle w_z, w_y, w_x",
+            f"(a) {temp:g} K thermal: PSD of xi, eta, zeta, mean of "
+            f"{min(trajectories, PSD_TRAJECTORIES)} trajectories\n(Welch, "
+            f"{FIGURE_SEGMENT * 1e6:g} us segments); dotted: small-angle w_x, w_y, w_z",
             fontsize=9,
         )
         ax.legend(fontsize=8)
