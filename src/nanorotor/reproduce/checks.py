@@ -247,6 +247,16 @@ def _single_signal(out, trajectories, seed, workers, s: Summary, signal: str):
     return t, e, pred
 
 
+#: K: energies at or above this (and non-finite ones: escaped trajectories) are left off the
+#: single-signal figure, whose energy axis ends at 1e5 K
+_PLOT_CEILING = 1e6
+
+
+def _on_plot(x: np.ndarray) -> np.ndarray:
+    """``x`` with the values the figure leaves off (non-finite, >= _PLOT_CEILING) as NaN."""
+    return np.where(np.isfinite(x) & (x < _PLOT_CEILING), x, np.nan)
+
+
 def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progress=None):
     out.mkdir(parents=True, exist_ok=True)
     s = Summary("checks")
@@ -255,18 +265,15 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, signal in zip(axes, ("xi", "eta"), strict=True):
         t, e, pred = _single_signal(out, trajectories, seed, workers, s, signal)
-        shown = np.where(np.isfinite(e) & (e < 1e6), e, np.nan)  # escaped: off the plot
-        shown_pred = np.where(np.isfinite(pred) & (pred < 1e6), pred, np.nan)
+        shown, shown_pred = _on_plot(e), _on_plot(pred)
         for k in range(min(12, e.shape[0])):
             ax.semilogy(t * 1e3, shown[k], lw=0.7, color=f"C{k % 10}")
             ax.semilogy(t * 1e3, shown_pred[k], lw=0.7, ls="--", color=f"C{k % 10}")
-        ax.semilogy(
-            t * 1e3,
-            np.median(np.where(np.isfinite(e), e, np.inf), axis=0),
-            "k",
-            lw=2,
-            label="ensemble median (full model)",
-        )
+        # escaped trajectories count as above every other in the median; where the median is
+        # itself escaped it is off the plot too (a huge finite value would overflow the log
+        # axis' autoscale before the limits below are set)
+        median = np.median(np.where(np.isfinite(e), e, np.inf), axis=0)
+        ax.semilogy(t * 1e3, _on_plot(median), "k", lw=2, label="ensemble median (full model)")
         ax.set_ylim(1e-2, 1e5)
         ax.axvline(80, color="0.5", ls=":")
         ax.set_xlabel("time (ms)")
