@@ -199,6 +199,14 @@ def test_sweep_map_heat_map_holds_the_sweeps_array():
     )
     assert ax.get_xscale() == "log" and ax.get_yscale() == "linear"  # strength swept on log
     assert "feedback.strength" in ax.get_xlabel() and "rad" in ax.get_ylabel()
+    # a list swept out of order: labelled cells in the file's order, not overlapping cells
+    shuffled = ds.isel({"trap.ellipticity": [2, 0, 1]})
+    ax = plot.sweep_map(shuffled, "final_energy_mean", _ax())
+    np.testing.assert_array_equal(
+        np.asarray(ax.collections[0].get_array()).reshape(3, 2),
+        shuffled["final_energy_mean"].values,
+    )
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["0.785", "0.0", "0.39"]
     ax = plot.sweep_map(ds, "energy_mean", _ax(), time=2)
     np.testing.assert_array_equal(
         np.asarray(ax.collections[0].get_array()).reshape(3, 2),

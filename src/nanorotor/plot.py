@@ -256,7 +256,7 @@ def _series_psd(
         nperseg = segment_samples(window, dt) if window is not None else max(2, t.size // 8)
     else:
         nperseg = segment_samples(segment, dt)
-    return welch_spectrum(x.values, dt, min(nperseg, t.size))
+    return welch_spectrum(x.values, dt, nperseg)
 
 
 def libration_marks(
@@ -436,9 +436,13 @@ def _log_parameters(ds: xr.Dataset) -> set[str]:
 
 def _positions(ds: xr.Dataset, dim: str) -> tuple[np.ndarray, list[str] | None, bool]:
     """Positions along a sweep dimension: its numeric coordinate (log when swept on a log
-    scale), or the indices with tick labels (strings, zip mode's ``point``)."""
+    scale) if it is monotonic, else the indices with tick labels (strings, a list given out
+    of order, zip mode's ``point``)."""
     if dim in ds.coords and np.issubdtype(ds[dim].dtype, np.number) and dim != "point":
-        return ds[dim].values.astype(np.float64), None, dim in _log_parameters(ds)
+        x = ds[dim].values.astype(np.float64)
+        step = np.diff(x)
+        if np.all(np.isfinite(x)) and (np.all(step > 0) or np.all(step < 0)):
+            return x, None, dim in _log_parameters(ds) and bool(np.all(x > 0))
     n = ds.sizes[dim]
     if dim == "point":  # zip mode: label each point with its parameters' values
         names = [c for c in ds.coords if ds[c].dims == ("point",) and c != "point"]
