@@ -207,6 +207,10 @@ def test_sweep_map_heat_map_holds_the_sweeps_array():
         shuffled["final_energy_mean"].values,
     )
     assert [t.get_text() for t in ax.get_yticklabels()] == ["0.785", "0.0", "0.39"]
+    # one key selected away: a line over the other, with the file's standard errors
+    line = plot.sweep_map(ds.isel({"feedback.strength": 1}), ax=_ax()).get_lines()[0]
+    np.testing.assert_array_equal(line.get_xdata(), ds["trap.ellipticity"].values)
+    np.testing.assert_array_equal(line.get_ydata(), ds["final_energy_mean"].values[:, 1])
     ax = plot.sweep_map(ds, "energy_mean", _ax(), time=2)
     np.testing.assert_array_equal(
         np.asarray(ax.collections[0].get_array()).reshape(3, 2),

@@ -514,7 +514,8 @@ def sweep_map(
             f"sweep_map: {variable!r} is per trajectory (dims {tuple(ds[variable].dims)}); "
             "take a per-point summary such as final_energy_mean, or reduce it first"
         )
-    dims = tuple(_sweep(ds).get("dims", da.dims))
+    # the file's sweep dimensions in its order, less any selected away (ds.isel({key: i}))
+    dims = tuple(d for d in _sweep(ds).get("dims", da.dims) if d in da.dims)
     if set(da.dims) != set(dims) or len(dims) not in (1, 2):
         raise ValueError(
             f"sweep_map: {variable!r} has dims {tuple(ds[variable].dims)}; a map needs one or "
