@@ -363,9 +363,12 @@ def draw_histograms(
 ) -> None:
     """Density histograms (1/K) of energies (K) on common bins from 0 to the 99.5th
     percentile, beside :func:`boltzmann_density` at ``temperature`` for each of ``dofs``
-    (dashed, dotted, ...)."""
+    (dashed, dotted, ...). Non-finite values (escaped trajectories) are left out, as are those
+    beyond the last bin (``density``: normalised over the values in the bins)."""
     shown = [np.asarray(v, dtype=np.float64) for v, _ in samples]
-    hi = np.percentile(np.concatenate(shown), 99.5) if shown else 5 * temperature
+    shown = [v[np.isfinite(v)] for v in shown]
+    every = np.concatenate(shown) if shown else np.empty(0)
+    hi = np.percentile(every, 99.5) if every.size else 5 * temperature
     if not hi > 0:
         hi = 5 * temperature
     edges = np.linspace(0, hi, bins)
