@@ -256,7 +256,7 @@ def _series_psd(
         nperseg = segment_samples(window, dt) if window is not None else max(2, t.size // 8)
     else:
         nperseg = segment_samples(segment, dt)
-    return welch_spectrum(x.values, dt, min(nperseg, t.size))
+    return welch_spectrum(x.values, dt, nperseg)
 
 
 def libration_marks(
@@ -363,9 +363,12 @@ def draw_histograms(
 ) -> None:
     """Density histograms (1/K) of energies (K) on common bins from 0 to the 99.5th
     percentile, beside :func:`boltzmann_density` at ``temperature`` for each of ``dofs``
-    (dashed, dotted, ...)."""
+    (dashed, dotted, ...). Non-finite values (escaped trajectories) are left out, as are those
+    beyond the last bin (``density``: normalised over the values in the bins)."""
     shown = [np.asarray(v, dtype=np.float64) for v, _ in samples]
-    hi = np.percentile(np.concatenate(shown), 99.5) if shown else 5 * temperature
+    shown = [v[np.isfinite(v)] for v in shown]
+    every = np.concatenate(shown) if shown else np.empty(0)
+    hi = np.percentile(every, 99.5) if every.size else 5 * temperature
     if not hi > 0:
         hi = 5 * temperature
     edges = np.linspace(0, hi, bins)
@@ -436,9 +439,13 @@ def _log_parameters(ds: xr.Dataset) -> set[str]:
 
 def _positions(ds: xr.Dataset, dim: str) -> tuple[np.ndarray, list[str] | None, bool]:
     """Positions along a sweep dimension: its numeric coordinate (log when swept on a log
-    scale), or the indices with tick labels (strings, zip mode's ``point``)."""
+    scale) if it is monotonic, else the indices with tick labels (strings, a list given out
+    of order, zip mode's ``point``)."""
     if dim in ds.coords and np.issubdtype(ds[dim].dtype, np.number) and dim != "point":
-        return ds[dim].values.astype(np.float64), None, dim in _log_parameters(ds)
+        x = ds[dim].values.astype(np.float64)
+        step = np.diff(x)
+        if np.all(np.isfinite(x)) and (np.all(step > 0) or np.all(step < 0)):
+            return x, None, dim in _log_parameters(ds) and bool(np.all(x > 0))
     n = ds.sizes[dim]
     if dim == "point":  # zip mode: label each point with its parameters' values
         names = [c for c in ds.coords if ds[c].dims == ("point",) and c != "point"]
@@ -510,7 +517,8 @@ def sweep_map(
             f"sweep_map: {variable!r} is per trajectory (dims {tuple(ds[variable].dims)}); "
             "take a per-point summary such as final_energy_mean, or reduce it first"
         )
-    dims = tuple(_sweep(ds).get("dims", da.dims))
+    # the file's sweep dimensions in its order, less any selected away (ds.isel({key: i}))
+    dims = tuple(d for d in _sweep(ds).get("dims", da.dims) if d in da.dims)
     if set(da.dims) != set(dims) or len(dims) not in (1, 2):
         raise ValueError(
             f"sweep_map: {variable!r} has dims {tuple(ds[variable].dims)}; a map needs one or "
