@@ -29,6 +29,7 @@ _PUBLIC: dict[str, str] = {
     "simulate": ".api",
     "sweep": ".api",
     "resolve_config": ".api",
+    "plot": ".plot",
     "Feedback": ".feedback",
     "Dumbbell": ".particle",
     "Spheroid": ".particle",
@@ -48,6 +49,7 @@ __all__ = [
     "simulate",
     "sweep",
     "resolve_config",
+    "plot",
     "Feedback",
     "Dumbbell",
     "Spheroid",
@@ -60,7 +62,8 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name in _PUBLIC:
-        value = getattr(import_module(_PUBLIC[name], __name__), name)
+        module = import_module(_PUBLIC[name], __name__)
+        value = module if _PUBLIC[name] == f".{name}" else getattr(module, name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'nanorotor' has no attribute {name!r}")
@@ -71,6 +74,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from . import plot
     from .api import resolve_config, simulate, sweep
     from .config import Config, ConfigError, load_config, parse_config
     from .ensemble import run_ensemble
