@@ -655,8 +655,35 @@ def test_libration_frequencies_of_a_body_whose_polarizability_axes_are_not_inert
         polarizability=np.diag([3.0e-32, 3.3e-32, 3.9e-32]),
     )
     assert (
-        abs(libration_frequencies(body, e0)[0] / libration_frequencies(aligned, e0)[0] - 1) > 0.01
+        abs(libration_frequencies(body, e0)[2] / libration_frequencies(aligned, e0)[2] - 1) > 0.01
     )
+
+
+def test_libration_frequencies_are_in_lab_x_y_z_order_as_the_rigid_model():
+    """bodies.libration_frequencies and models.rigid.libration_frequencies (the order of
+    ``nanorotor info --json``) both return (omega_x, omega_y, omega_z), also for mixed modes."""
+    from nanorotor.models.rigid import RigidRotor
+    from nanorotor.models.rigid import libration_frequencies as rigid_frequencies
+
+    e0 = trap_mod.Trap().field_amplitude
+    c, s_ = math.cos(0.4), math.sin(0.4)
+    tilt = np.array([[c, 0.0, s_], [0.0, 1.0, 0.0], [-s_, 0.0, c]])
+    bodies = [
+        ellipsoid((150e-9, 90e-9, 60e-9), RHO_PAPER, N_SILICA),
+        RigidBody(
+            mass=1e-17,
+            moments_of_inertia=(1.0e-31, 0.8e-31, 0.3e-31),
+            rotation=np.eye(3),
+            polarizability=tilt @ np.diag([3.0e-32, 3.3e-32, 3.9e-32]) @ tilt.T,
+        ),
+    ]
+    for body in bodies:
+        for theta in (0.0, math.pi / 8):
+            got = libration_frequencies(body, e0, theta)
+            rotor = RigidRotor(body.moments_of_inertia, body.polarizability_tensor, e0, theta, 1e-7)
+            np.testing.assert_allclose(got, rigid_frequencies(rotor), rtol=1e-9, atol=1.0)
+            if theta == 0.0:  # linear light: rotation about lab x (the polarisation) is free
+                assert got[0] == 0.0 and min(got[1:]) > 1e5
 
 
 def test_paper_laser_libration_frequency_spheroid_vs_cluster():
@@ -680,11 +707,11 @@ def test_paper_laser_libration_frequency_spheroid_vs_cluster():
         rotation=np.eye(3),
         polarizability=np.diag([old.polarizability[0]] * 2 + [old.polarizability[1]]),
     )
-    w_sph = libration_frequencies(spheroid_body, e0)
-    assert w_sph[0] == pytest.approx(w_old, rel=1e-12)
-    assert w_sph[0] == pytest.approx(2.75e6, rel=2e-3)
+    w_sph = libration_frequencies(spheroid_body, e0)  # (x, y, z): x free, y = z = omega
+    assert w_sph[2] == pytest.approx(w_old, rel=1e-12)
+    assert w_sph[2] == pytest.approx(2.75e6, rel=2e-3)
     body = dumbbell(R_PAPER, RHO_PAPER, N_SILICA)
-    wz, wy, wx = libration_frequencies(body, e0)
+    wx, wy, wz = libration_frequencies(body, e0)
     alpha = np.diag(body.polarizability_tensor)
     w_trap = trap_mod.libration_frequency(
         trap_mod.potential_depth(alpha[2] - alpha[0], e0), body.moments_of_inertia[0]

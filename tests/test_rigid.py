@@ -301,7 +301,7 @@ def test_example_frequencies_three_routes(example):
         rotation=np.eye(3),
         polarizability=np.diag(EXAMPLE["polarizability"]),
     )
-    bz, by, bx = body_libration_frequencies(body, 1.4e7, 0.39)
+    bx, by, bz = body_libration_frequencies(body, 1.4e7, 0.39)
     assert np.allclose((wx, wy, wz), (bx, by, bz), rtol=1e-12)
     nm = rg.normal_mode_frequencies(example, 0.0)
     assert np.allclose(nm, sorted((wx, wy, wz), reverse=True), rtol=1e-10)

@@ -141,8 +141,9 @@ class RigidBody:
 def libration_frequencies(
     body: RigidBody, field_amplitude: float, ellipticity: float = 0.0
 ) -> tuple[float, float, float]:
-    """Small-angle libration frequencies (omega_z, omega_y, omega_x) (rad/s) about the lab axes
-    in E = E0 (cos th, i sin th, 0), 0 <= th < pi/4 (PHYSICS.md Sec. 10).
+    """Small-angle libration frequencies (omega_x, omega_y, omega_z) (rad/s) about lab x, y, z
+    in E = E0 (cos th, i sin th, 0), 0 <= th < pi/4 (PHYSICS.md Sec. 10): the order of
+    :func:`nanorotor.models.rigid.libration_frequencies` and of ``nanorotor info --json``.
 
     At equilibrium the axis of the largest principal polarizability a1 lies along lab x, of the
     middle one a2 along y, of a3 along z. For rotations phi about the lab axes the Hessian of
@@ -185,4 +186,4 @@ def libration_frequencies(
             axes = np.argsort(np.argsort(vals))
         omega2[axes] = vals
     wx_, wy_, wz_ = (math.sqrt(max(float(x), 0.0)) for x in omega2)
-    return wz_, wy_, wx_
+    return wx_, wy_, wz_
