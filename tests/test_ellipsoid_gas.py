@@ -326,3 +326,73 @@ def test_bad_input(kwargs, match):
 def test_extreme_aspect_ratio_refused():
     with pytest.raises(ValueError, match="did not converge"):
         eg._reduced_tensors((1.0, 1.0, 0.004), 1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# the symmetric-top spheroid (shape = "spheroid") uses this model
+# --------------------------------------------------------------------------------------------
+
+
+def test_spheroid_gas_damping_is_the_ellipsoid_model():
+    """nanorotor.noise.gas_damping_rates of a Spheroid (a, b, b) = the ellipsoid model's body-
+    frame rates (Gamma_x = Gamma_y = Gamma_perp, Gamma_z = Gamma_par), diffusion included."""
+    from nanorotor.noise import gas_damping_rates, gas_diffusion
+    from nanorotor.particle import Spheroid
+
+    p = 0.133  # Pa (1e-3 Torr)
+    for a, b in ((170e-9, 85e-9), (300e-9, 60e-9), (90e-9, 90e-9)):
+        sph = Spheroid(a, b, 2000.0)
+        g_perp, g_par = gas_damping_rates(sph, p, 300.0, "N2")
+        G = ellipsoid_gas_damping((a, b, b), 2000.0, p, 300.0, "N2")
+        assert g_perp == pytest.approx(G[0, 0], rel=1e-12)
+        assert g_perp == pytest.approx(G[1, 1], rel=1e-10)
+        assert g_par == pytest.approx(G[2, 2], rel=1e-12)
+        d_perp, d_par = gas_diffusion(sph, p, 300.0, "N2")
+        assert d_perp == pytest.approx(g_perp * sph.moment_of_inertia_perp * sc.k * 300.0)
+        assert d_par == pytest.approx(g_par * sph.moment_of_inertia_axial * sc.k * 300.0)
+    assert gas_damping_rates(Spheroid(170e-9, 85e-9, 2000.0), 0.0) == (0.0, 0.0)
+
+
+def test_spheroid_gas_damping_refused_outside_the_free_molecular_regime():
+    from nanorotor.config import ConfigError, parse_config
+    from nanorotor.noise import gas_damping_rates
+    from nanorotor.particle import Spheroid
+
+    sph = Spheroid(170e-9, 85e-9, 2000.0)
+    with pytest.raises(ValueError, match="free-molecular.*Knudsen"):
+        gas_damping_rates(sph, 101325.0, 300.0, "N2")
+    with pytest.raises(ValueError, match="free-molecular regime"):
+        gas_damping_rates(sph, 1.0, 300.0, "N2", regime="continuum")
+    # asked for knowingly: the free-molecular model at any pressure
+    g = gas_damping_rates(sph, 101325.0, 300.0, "N2", regime="free_molecular")
+    assert g[0] == pytest.approx(gas_damping_rates(sph, 1.0)[0] * 101325.0, rel=1e-9)
+    data = {
+        "particle": {"shape": "spheroid", "semi_axis_long": 170e-9, "semi_axis_short": 85e-9},
+        "trap": {"angular_frequency": 2.19e6},
+        "environment": {"pressure": "760 Torr"},
+    }
+    with pytest.raises(ConfigError, match=r"environment\.pressure.*free-molecular"):
+        parse_config(data)
+
+
+def test_spheroid_run_at_pressure_completes(tmp_path):
+    """shape = "spheroid" at a nonzero pressure runs (it ended in NotImplementedError)."""
+    import xarray as xr
+
+    from nanorotor.config import parse_config
+    from nanorotor.ensemble import run_ensemble
+
+    cfg = parse_config(
+        {
+            "particle": {"shape": "spheroid", "semi_axis_long": 170e-9, "semi_axis_short": 85e-9},
+            "trap": {"angular_frequency": 2.19e6},
+            "environment": {"pressure": "1e-3 Torr"},
+            "run": {"trajectories": 4, "duration": "20 us"},
+        }
+    )
+    out = run_ensemble(cfg, tmp_path / "r.nc", workers=1)
+    with xr.open_dataset(out, engine="h5netcdf") as ds:
+        assert np.all(np.isfinite(ds["energy"].values))
+        assert ds["energy"].shape[0] == 4
+    g_perp, g_par = cfg.system().gas_damping
+    assert g_perp > 0 and g_par > 0

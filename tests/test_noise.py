@@ -601,8 +601,8 @@ def test_bad_inputs():
         noise.resolve_gas("N2", viscosity=-1.0)
     with pytest.raises(ValueError, match="n must"):
         noise.shot_noise_diffusion(PAPER, Trap(), (0, 0, 0))
-    with pytest.raises(NotImplementedError, match="Dumbbell"):
-        noise.gas_damping_rates(Spheroid(170e-9, 85e-9, 2000.0), 1.0, 300.0, "N2")
+    with pytest.raises(NotImplementedError, match="Dumbbell and Spheroid"):
+        noise.gas_damping_rates(object(), 1.0, 300.0, "N2")
 
 
 def test_zero_pressure_gives_zero_damping():

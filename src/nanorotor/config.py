@@ -556,6 +556,16 @@ class Config(_Section):
         choose_engine(self)
         p = self.particle
         if p.symmetric:
+            env = self.environment
+            if p.shape == "spheroid" and env.pressure > 0:
+                from .noise import gas_damping_rates
+
+                try:
+                    gas_damping_rates(
+                        p.build(), env.pressure, env.gas_temperature or env.temperature, env.gas
+                    )
+                except ValueError as exc:
+                    raise ValueError(f"environment.pressure = {env.pressure:g} Pa: {exc}") from None
             return self
         if _isotropic(p):
             raise ValueError(

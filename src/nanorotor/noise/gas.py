@@ -2,7 +2,7 @@
 
 Conventions (damping rates, diffusion coefficients): see :mod:`nanorotor.noise`.
 
-Gas model (Dumbbell only): two spheres of radius R at +-R on the symmetry axis, each with its own
+Gas model of the dumbbell: two spheres of radius R at +-R on the symmetry axis, each with its own
 translational friction f_t (kg/s) and rotational friction f_r (kg m^2/s); no shadowing between the
 spheres (free-molecular regime) and no hydrodynamic interaction (continuum regime). Then
 
@@ -18,6 +18,13 @@ Transition: f_t = 6 pi mu R / C_t(Kn), f_r = 8 pi mu R^3 / C_r(Kn),
 with A1, A3 of Allen & Raabe (1985) and A2 fixed so that Kn -> inf reproduces the free-molecular
 values above exactly (translation: A1 + A2 = 9 / (4 delta); rotation: B1 = 3 A1 from Basset's
 first-order slip theory, B1 + B2 = 6 / sigma).
+
+Gas model of the spheroid (semi-axes a, b, b): the free-molecular rotational friction of an
+ellipsoid with two equal semi-axes, integrated over its surface
+(:func:`nanorotor.bodies.ellipsoid_friction_tensor`, the same kinetic model as the sphere's
+free-molecular f_t, f_r above); Gamma_perp = Xi_perp / I_x, Gamma_par = Xi_par / I_z. No
+continuum or transition-regime resistance of a spheroid is implemented, so a pressure with
+lambda / a < 10 (the ellipsoid model's ``min_knudsen``) is refused, as is ``regime="continuum"``.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import constants as sc
 
-from ..particle import Dumbbell
+from ..particle import Dumbbell, Spheroid
 from ..units import to_si
 
 # --------------------------------------------------------------------------------------------
@@ -201,9 +208,14 @@ def mean_free_path(
 
 
 def _sphere_radius(particle) -> float:
+    """The length of the Knudsen number: a dumbbell's sphere radius R, a spheroid's long
+    semi-axis a (the length of the ellipsoid model's free-molecular check)."""
+    if isinstance(particle, Spheroid):
+        return particle.semi_axis_long
     if not isinstance(particle, Dumbbell):
         raise NotImplementedError(
-            f"gas damping is implemented for Dumbbell particles only, got {type(particle).__name__}"
+            "gas damping is implemented for Dumbbell and Spheroid particles (general bodies: "
+            f"nanorotor.bodies), got {type(particle).__name__}"
         )
     return particle.radius
 
@@ -215,7 +227,8 @@ def knudsen_number(
     gas: str | float | Gas = "N2",
     viscosity: float | None = None,
 ) -> float:
-    """Kn = lambda / R (dimensionless), R the radius of one sphere of the dumbbell."""
+    """Kn = lambda / R (dimensionless), R the radius of one sphere of the dumbbell (the long
+    semi-axis of a spheroid)."""
     return mean_free_path(pressure, gas_temperature, gas, viscosity) / _sphere_radius(particle)
 
 
@@ -359,15 +372,25 @@ def gas_damping_rates(
     accommodation: float = 1.0,
     viscosity: float | None = None,
 ) -> tuple[float, float]:
-    """(Gamma_perp, Gamma_par) (1/s), dL/dt = -Gamma I omega, for a :class:`Dumbbell`.
+    """(Gamma_perp, Gamma_par) (1/s), dL/dt = -Gamma I omega, for a :class:`Dumbbell` or a
+    :class:`Spheroid`.
 
-    Gamma_perp = 2 (f_t R^2 + f_r) / I_x (tumbling: each sphere translates at lever arm R and
-    rotates about its own centre), Gamma_par = 2 f_r / I_z (spin). Assumes: no shadowing or
-    multiple scattering between the spheres (free-molecular), no hydrodynamic interaction
-    (continuum; this overestimates the continuum drag, see docs/noise.md), surface temperature =
-    gas temperature. Free-molecular closed forms (sigma = 1):
+    Dumbbell: Gamma_perp = 2 (f_t R^2 + f_r) / I_x (tumbling: each sphere translates at lever
+    arm R and rotates about its own centre), Gamma_par = 2 f_r / I_z (spin). Assumes: no
+    shadowing or multiple scattering between the spheres (free-molecular), no hydrodynamic
+    interaction (continuum; this overestimates the continuum drag, see docs/noise.md), surface
+    temperature = gas temperature. Free-molecular closed forms (sigma = 1):
         Gamma_par = (10/pi) p / (rho R vbar),   Gamma_perp = (5/14)(3 + pi/4)(8/pi) p/(rho R vbar).
+
+    Spheroid: the free-molecular ellipsoid model with semi-axes (a, b, b) (module docstring);
+    ``regime="interpolated"`` refuses (ValueError) a pressure outside the free-molecular regime
+    (lambda / a < 10), ``"free_molecular"`` applies the model at any pressure, ``"continuum"`` is
+    refused.
     """
+    if isinstance(particle, Spheroid):
+        return _spheroid_damping_rates(
+            particle, pressure, gas_temperature, gas, regime, accommodation, viscosity
+        )
     R = _sphere_radius(particle)
     f_t, f_r = sphere_friction(
         R,
@@ -381,6 +404,47 @@ def gas_damping_rates(
     g_perp = 2.0 * (f_t * R**2 + f_r) / particle.moment_of_inertia_perp
     g_par = 2.0 * f_r / particle.moment_of_inertia_axial
     return g_perp, g_par
+
+
+def _spheroid_damping_rates(
+    particle: Spheroid, pressure, gas_temperature, gas, regime, accommodation, viscosity
+) -> tuple[float, float]:
+    """(Gamma_perp, Gamma_par) of a spheroid from the free-molecular ellipsoid friction tensor."""
+    from ..bodies.ellipsoid_gas import DEFAULT_MIN_KNUDSEN, ellipsoid_friction_tensor
+
+    if regime not in _REGIMES:
+        raise ValueError(f"regime must be one of {_REGIMES}, got {regime!r}")
+    a, b = particle.semi_axis_long, particle.semi_axis_short
+    if regime == "continuum":
+        raise ValueError(
+            f"regime='continuum': the spheroid's gas damping (semi-axes {a:.3g}, {b:.3g}, "
+            f"{b:.3g} m) is implemented only in the free-molecular regime (the ellipsoid "
+            "model, nanorotor.bodies.ellipsoid_gas); no continuum rotational resistance of a "
+            "spheroid is in this package"
+        )
+    p = _check_pressure(pressure)
+    if p == 0.0:
+        return 0.0, 0.0
+    try:
+        xi = ellipsoid_friction_tensor(
+            (a, b, b),
+            p,
+            gas_temperature,
+            gas,
+            accommodation=accommodation,
+            viscosity=viscosity,
+            min_knudsen=0.0 if regime == "free_molecular" else DEFAULT_MIN_KNUDSEN,
+        )
+    except ValueError as exc:
+        raise ValueError(
+            f"spheroid (semi_axis_long = {a:.3g} m, semi_axis_short = {b:.3g} m): its gas "
+            f"damping is the free-molecular ellipsoid model; {exc}"
+        ) from None
+    # body frame of bodies.ellipsoid: I_x >= I_y >= I_z, so z is the symmetry (long) axis
+    xi_perp = 0.5 * (float(xi[0, 0]) + float(xi[1, 1]))
+    return xi_perp / particle.moment_of_inertia_perp, float(xi[2, 2]) / (
+        particle.moment_of_inertia_axial
+    )
 
 
 def gas_diffusion(
