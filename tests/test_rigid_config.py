@@ -483,3 +483,55 @@ def test_zeta_cools_the_lab_x_libration_and_xi_eta_do_not():
     assert np.all(means["xi+eta+zeta"][-1] < 0.01 * start)
     assert np.all(means["xi+eta"][-1][1:] < 0.01 * start[1:])
     assert 0.5 * start[0] < means["xi+eta"][-1][0] < 2.0 * start[0]
+
+
+def test_run_kinetic_selects_the_free_rotation_of_the_general_engine():
+    # run.kinetic = "exact" passes kinetic=EXACT to the general-body engine; "split" is the
+    # default (unset, and out of the resolved config); a symmetric top's free rotation is
+    # exact already (on either engine: two equal moments leave no remainder to split), so both
+    # values change nothing on it; another value is refused
+    from nanorotor.ensemble import trajectory_observables
+    from nanorotor.integrators.fast_rigid import EXACT, integrate_rigid_fast
+
+    def cfg(particle, kinetic=None, **extra):
+        run = {"trajectories": 2, "duration": "20 us", "seed": 3}
+        if kinetic is not None:
+            run["kinetic"] = kinetic
+        data = {"particle": particle, "run": run, **extra}
+        general = particle["shape"] not in ("dumbbell", "spheroid")
+        names = ["quaternion", "energy"] if general else ["energy"]
+        data["output"] = {"sample_interval": "2 us", "variables": names}
+        return parse_config(data, "(test)")
+
+    trap = {"trap": {"field_amplitude": "1.4e7 V/m", "ellipticity": 0.39}}
+    unset, split, exact = (cfg(TABLE_BODY, k, **trap) for k in (None, "split", "exact"))
+    assert "kinetic" not in unset.to_toml_dict()["run"]
+    assert exact.to_toml_dict()["run"]["kinetic"] == "exact"
+    idx = np.arange(2)
+    a = trajectory_observables(unset, idx)["quaternion"]
+    b = trajectory_observables(split, idx)["quaternion"]
+    c = trajectory_observables(exact, idx)["quaternion"]
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c) and np.max(np.abs(a - c)) < 1e-6
+    from nanorotor.ensemble import initial_states
+
+    s = exact.system()
+    q0, pi0 = initial_states(exact, s, idx)
+    q, _ = integrate_rigid_fast(
+        s.rotor,
+        s.feedback,
+        q0,
+        pi0,
+        exact.sample_times(),
+        temperature=s.temperature,
+        kinetic=EXACT,
+    )
+    assert np.array_equal(q, c)
+    # the symmetric top
+    top_unset = trajectory_observables(cfg({"shape": "dumbbell"}), idx)["energy"]
+    top_exact = trajectory_observables(cfg({"shape": "dumbbell"}, "exact"), idx)["energy"]
+    assert np.array_equal(top_unset, top_exact)
+    top_split = trajectory_observables(cfg({"shape": "dumbbell"}, "split"), idx)["energy"]
+    assert np.array_equal(top_unset, top_split)  # both name the exact free symmetric top
+    with pytest.raises(ConfigError, match="run.kinetic"):
+        cfg(TABLE_BODY, "jacobi", **trap)

@@ -224,6 +224,10 @@ def _symmetric_top_quantities(cfg: Config, s) -> dict[str, Quantity]:
             ),
             "1",
         ),
+        "free rotation between kicks (run.kinetic)": (
+            "exact (free symmetric top: L fixed, the axis precessing about L)",
+            "",
+        ),
     }
     env = s.environment
     if env.pressure > 0:
@@ -328,6 +332,12 @@ def _rigid_quantities(cfg: Config, s) -> dict[str, Quantity]:
         )
         q["steps per period (fast engine)"] = (s.period / dt, "1")
         q["time step (fast engine)"] = (dt, "s")
+        q["free rotation between kicks (run.kinetic)"] = (
+            "exact (Jacobi elliptic functions)"
+            if cfg.run.kinetic == "exact"
+            else "split (symmetric top + remainder, casimir-balanced)",
+            "",
+        )
     env = s.environment
     if env.pressure > 0:
         q["pressure"] = (env.pressure, "Pa")

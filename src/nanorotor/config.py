@@ -434,6 +434,8 @@ _EULER_KEYS = ("alpha", "beta", "gamma", "alpha_dot", "beta_dot", "omega3")
 
 
 METHODS = ("fast", "reference")
+#: run.kinetic: how the general-body engine solves the free rotation between kicks
+KINETIC_CHOICES = ("split", "exact")
 
 
 class RunConfig(_Section):
@@ -447,6 +449,10 @@ class RunConfig(_Section):
     chunk_size: int = Field(default=256, ge=1)
     #: which engine runs the body (nanorotor.engines); absent: "auto"
     engine: Literal["auto", "symmetric", "general"] | None = None
+    #: the fast engine's free rotation between kicks (general bodies): "split" (the default,
+    #: unset: the symmetric top plus a split remainder) or "exact" (Jacobi elliptic functions);
+    #: docs/integrator.md says when each wins. Unset stays out of the resolved config.
+    kinetic: Literal[KINETIC_CHOICES] | None = None  # type: ignore[valid-type]
 
 
 OUTPUT_VARIABLES = SERIES_VARIABLES

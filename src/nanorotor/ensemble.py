@@ -180,7 +180,16 @@ def integrate_rigid_states(
         rng_state=rng,
         noise=system.noise if noisy else None,
         integrator=config.run.integrator,
+        kinetic=rigid_kinetic(config),
     )
+
+
+def rigid_kinetic(config: Config) -> str | None:
+    """The general-body engine's ``kinetic`` for the config's run.kinetic: "exact" ->
+    fast_rigid.EXACT, "split" or unset -> None (the default splitting, casimir-balanced)."""
+    from .integrators.fast_rigid import EXACT
+
+    return EXACT if config.run.kinetic == "exact" else None
 
 
 def trajectory_observables(
