@@ -69,7 +69,7 @@ def test_units_are_converted():
         ({"output": {"sample_interval": "0.3 ms"}}, ["whole number"]),
         ({"bogus": 1}, ["bogus", "unknown key"]),
         ({"trap": {"powr": 1}}, ["trap.powr", "unknown key"]),
-        ({"feedback": {"signal": "zeta"}}, ["feedback.signal", "zeta", "xi+eta"]),
+        ({"feedback": {"signal": "zetta"}}, ["feedback.signal", "zetta", "xi+eta"]),
         ({"initial": {"beta": 1.0}}, ["initial.alpha", "missing"]),
         ({"trap": {"angular_frequency": "2 MHz"}}, ["angular_frequency", "rad/s"]),
         (
