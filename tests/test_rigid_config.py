@@ -513,7 +513,7 @@ def test_run_kinetic_selects_the_free_rotation_of_the_general_engine():
     c = trajectory_observables(exact, idx)["quaternion"]
     assert np.array_equal(a, b)
     assert not np.array_equal(a, c) and np.max(np.abs(a - c)) < 1e-6
-    from nanorotor.ensemble import initial_states
+    from nanorotor.ensemble import initial_states, rigid_max_rate
 
     s = exact.system()
     q0, pi0 = initial_states(exact, s, idx)
@@ -525,6 +525,7 @@ def test_run_kinetic_selects_the_free_rotation_of_the_general_engine():
         exact.sample_times(),
         temperature=s.temperature,
         kinetic=EXACT,
+        max_rate=rigid_max_rate(exact, s),
     )
     assert np.array_equal(q, c)
     # the symmetric top

@@ -21,6 +21,7 @@ from nanorotor.integrators.fast_rigid import (
     drift_plan,
     drift_sequence,
     integrate_rigid_fast,
+    rigid_rate_bound,
 )
 from nanorotor.integrators.reference_rigid import integrate_rigid
 from nanorotor.integrators.rigid_flows import kick_exact
@@ -225,8 +226,14 @@ def test_symmetric_body_matches_symmetric_top_engine(signal, chi):
     q0 = rg.quaternion_from_matrix(R0)
     pi0 = np.einsum("kji,kj->ki", R0, L0)
     times = np.linspace(0.0, 5e-4, 26)
-    n_s, L_s = integrate_vector(system, n0, L0, times)
-    q, pi = integrate_rigid_fast(rotor, rg.RigidFeedback(signal, chi), q0, pi0, times)
+    # the same step in both engines (the general engine's rate rule asks for more steps for
+    # these states than the symmetric top's libration rule; the engines, not the rules, are
+    # compared here)
+    spp = 20
+    n_s, L_s = integrate_vector(system, n0, L0, times, steps_per_period=spp)
+    q, pi = integrate_rigid_fast(
+        rotor, rg.RigidFeedback(signal, chi), q0, pi0, times, steps_per_period=spp
+    )
     R = rg.rotation_matrix(q)
     eps = rg.energy(rotor, q, pi)
     eps_s = energy_vector(n_s, L_s, I_x, system.depth, theta)
@@ -332,6 +339,9 @@ def test_chunks_threads_and_continuation_are_bitwise(example, kinetic):
     nz = RigidNoise(gas_damping=(1e3, 2e3, 3e3), wavelength=1550e-9)
     q0, pi0 = rg.thermal_states(example, range(N), 5, 300.0)
     times = np.linspace(0.0, 6e-5, 7)
+    # the step follows from the whole ensemble's rate bound: every chunk gets the same
+    eps_max = float(np.max(rg.energy(example, q0, pi0))) * sc.k
+    max_rate = rigid_rate_bound(example, eps_max, times[-1], nz, N)
 
     def run(idx, t, q, p, workers):
         return integrate_rigid_fast(
@@ -344,6 +354,7 @@ def test_chunks_threads_and_continuation_are_bitwise(example, kinetic):
             rng_state=noise_rng_states(9, idx),
             workers=workers,
             kinetic=kinetic,
+            max_rate=max_rate,
         )
 
     whole = run(np.arange(N), times, q0, pi0, 2)
@@ -353,7 +364,7 @@ def test_chunks_threads_and_continuation_are_bitwise(example, kinetic):
         assert np.array_equal(whole[k], one[k])
         assert np.array_equal(whole[k], np.concatenate([p[k] for p in parts]))
     rng = noise_rng_states(9, np.arange(N))
-    kw = dict(noise=nz, workers=2, kinetic=kinetic)
+    kw = dict(noise=nz, workers=2, kinetic=kinetic, max_rate=max_rate)
     a = integrate_rigid_fast(example, fb, q0, pi0, times[:4], rng_state=rng, **kw)
     b = integrate_rigid_fast(example, fb, a[0][:, -1], a[1][:, -1], times[3:], rng_state=rng, **kw)
     # the same steps and random numbers; dt from the sliced times may differ in the last bit
@@ -373,3 +384,118 @@ def test_every_kinetic_splitting_runs_and_converges(example):
         de, dR = _errors(example, out, ref)
         fourth = name in ("casimir-yoshida-4", BALANCED, EXACT)
         assert dR < (1e-9 if fourth else 1e-5), (name, de, dR)
+
+
+# --------------------------------------------------------------------------------------------
+# the rate rule of the step (issue 22): hot and fast-spinning states
+# --------------------------------------------------------------------------------------------
+
+
+def _tilted_state(rotor, tilt, axis, rates):
+    from scipy.spatial.transform import Rotation
+
+    ax = np.asarray(axis, float) / np.linalg.norm(axis)
+    R = Rotation.from_rotvec(tilt * ax).as_matrix() @ rg.equilibrium_rotations(rotor)[0]
+    return rg.quaternion_from_matrix(R)[None], (rotor.inertia * np.asarray(rates, float))[None]
+
+
+def test_rate_rule_meets_the_gate_for_a_fast_spinning_body():
+    """The issue's spinning body (moments 1.0, 0.8, 0.3 e-31, linear light, 0.44 rad from
+    equilibrium, body rates (8e5, -6e5, 1e6) rad/s): today's libration rule (max_rate=0) errs
+    by 1.7e-4 in R over 0.5 ms; the default (rate bound from the state) is within 1e-6 of
+    DOP853, and so is the exact drift at its own default."""
+    rotor = rg.RigidRotor(**{**EXAMPLE, "ellipticity": 0.0})
+    q0, pi0 = _tilted_state(rotor, 0.44, [1.0, 2.0, 3.0], [8e5, -6e5, 1e6])
+    times = np.linspace(0.0, 5e-4, 26)
+    ref = integrate_rigid(rotor, q0, pi0, times)
+    before = integrate_rigid_fast(rotor, None, q0, pi0, times, max_rate=0.0)
+    assert _errors(rotor, before, ref)[1] > 1e-5
+    for kinetic in (None, EXACT):
+        de, dR = _errors(
+            rotor, integrate_rigid_fast(rotor, None, q0, pi0, times, kinetic=kinetic), ref
+        )
+        assert de < 1e-6 and dR < 1e-6, (kinetic, de, dR)
+
+
+def test_rate_rule_meets_the_gate_for_hot_and_tilted_states(example):
+    """A 3000 K state (10x thermal) with feedback, and the example tilted 0.2 rad at rest:
+    within 1e-6 of DOP853 in eps and R over 0.5 ms at the default step (today's rule: 1.9e-6
+    for the tilted state)."""
+    fb = rg.RigidFeedback("xi+eta+zeta", 1e8)
+    q0, pi0 = rg.thermal_states(example, [1], 5, 3000.0)
+    times = np.linspace(0.0, 5e-4, 26)
+    de, dR = _errors(
+        example,
+        integrate_rigid_fast(example, fb, q0, pi0, times, temperature=3000.0),
+        integrate_rigid(example, q0, pi0, times, fb),
+    )
+    assert de < 1e-6 and dR < 1e-6, (de, dR)
+    q0, pi0 = _tilted_state(example, 0.2, [1.0, 2.0, 3.0], [0.0, 0.0, 0.0])
+    ref = integrate_rigid(example, q0, pi0, times)
+    assert (
+        _errors(example, integrate_rigid_fast(example, None, q0, pi0, times, max_rate=0.0), ref)[1]
+        > 1e-6
+    )
+    de, dR = _errors(example, integrate_rigid_fast(example, None, q0, pi0, times), ref)
+    assert de < 1e-6 and dR < 1e-6, (de, dR)
+
+
+def test_rate_rule_binds_only_when_rotation_is_fast(example):
+    """The rate rule leaves the libration rule's step as it is (bitwise) while the rotation per
+    step at the bound is below RATE_STEP (a cold ensemble, a body at rest); it raises the steps
+    as the bound grows; steps_per_period overrides it; a run that outgrows its bound warns."""
+    from nanorotor.integrators.fast_rigid import rigid_step
+    from nanorotor.integrators.step_rule import (
+        RATE_STEP_EXACT,
+        RATE_STEP_SPLIT,
+        rate_limited_steps,
+        thermal_energy_bound,
+    )
+
+    fb = rg.RigidFeedback("xi+eta+zeta", 1e8)
+    today = rigid_step(example, fb, 1e-6)
+    cold = rigid_rate_bound(example, thermal_energy_bound(3.0, 1000, 6))
+    assert rigid_step(example, fb, 1e-6, max_rate=cold) == today
+    assert rigid_step(example, fb, 1e-6, max_rate=0.0) == today
+    assert rate_limited_steps(13, 3.69e6, 1e3, RATE_STEP_SPLIT) == 13
+    w = max(rg.libration_frequencies(example))
+    for rate, step in ((2e6, RATE_STEP_SPLIT), (2e6, RATE_STEP_EXACT), (5e6, RATE_STEP_SPLIT)):
+        kin = EXACT if step == RATE_STEP_EXACT else None
+        dt, _ = rigid_step(example, fb, 1e-6, max_rate=rate, kinetic=kin)
+        assert rate * dt <= step * (1 + 1e-9) and rate * dt > 0.9 * step
+        assert dt < today[0]
+    assert rigid_step(example, fb, 1e-6, steps_per_period=13, max_rate=5e6) == today
+    assert 2 * math.pi / (w * today[0]) >= 13
+    q0, pi0 = rg.thermal_states(example, [0], 5, 300.0)
+    with pytest.warns(RuntimeWarning, match="rate bound"):
+        integrate_rigid_fast(example, None, q0, pi0, np.linspace(0, 2e-5, 3), max_rate=1e3)
+
+
+def test_config_rate_bound_is_the_whole_ensembles():
+    """Through a config the rate bound follows from the config (thermal: run.trajectories
+    canonical states), not from a chunk's states: any chunk gives the same numbers."""
+    from nanorotor.config import parse_config
+    from nanorotor.ensemble import rigid_max_rate, trajectory_observables
+    from nanorotor.integrators.step_rule import thermal_energy_bound
+
+    cfg = parse_config(
+        {
+            "particle": {
+                "shape": "rigid",
+                "mass": "2.06e-17 kg",
+                "moments_of_inertia": list(EXAMPLE["moments_of_inertia"]),
+                "polarizability": list(EXAMPLE["polarizability"]),
+                "feedback_length": "85 nm",
+            },
+            "trap": {"field_amplitude": "1.4e7 V/m", "ellipticity": 0.39},
+            "run": {"trajectories": 50, "duration": "10 us", "seed": 4},
+            "output": {"sample_interval": "2 us", "variables": ["quaternion"]},
+        },
+        "(test)",
+    )
+    s = cfg.system()
+    e = thermal_energy_bound(300.0, 50, 6)
+    assert rigid_max_rate(cfg, s) == pytest.approx(math.sqrt(2 * e / 0.3e-31), rel=1e-12)
+    whole = trajectory_observables(cfg, np.arange(3))["quaternion"]
+    one = trajectory_observables(cfg, np.array([2]))["quaternion"]
+    assert np.array_equal(whole[2:], one)

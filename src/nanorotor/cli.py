@@ -317,15 +317,21 @@ def _rigid_quantities(cfg: Config, s) -> dict[str, Quantity]:
         q["polarizability relative accuracy (estimated)"] = (p.polarizability_error, "1")
     if max(w) > 0 and min(w) >= 0:
         q["hbar omega_max / k_B"] = (sc.hbar * max(w) / sc.k, "K")
+        from .ensemble import rigid_kinetic, rigid_max_rate
         from .integrators.fast_rigid import rigid_feedback_depth, rigid_step
 
+        max_rate = rigid_max_rate(cfg, s)
         dt, per_sample = rigid_step(
             rotor,
             s.feedback,
             cfg.output.sample_interval,
             steps_per_period=cfg.run.steps_per_period,
             temperature=s.temperature,
+            max_rate=max_rate,
+            kinetic=rigid_kinetic(cfg),
         )
+        if max_rate is not None:
+            q["rotation-rate bound of the step rule (ensemble)"] = (max_rate, "rad/s")
         q["feedback depth (general body)"] = (
             rigid_feedback_depth(rotor, s.feedback, s.temperature),
             "1",

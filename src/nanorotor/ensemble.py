@@ -181,7 +181,33 @@ def integrate_rigid_states(
         noise=system.noise if noisy else None,
         integrator=config.run.integrator,
         kinetic=rigid_kinetic(config),
+        max_rate=rigid_max_rate(config, system),
     )
+
+
+def rigid_max_rate(config: Config, system: RigidSystem) -> float | None:
+    """The step rule's rotation-rate bound (rad/s) of the config's whole ensemble (the same for
+    every chunk, so chunking changes no number; fast_rigid.rigid_rate_bound): from the eps of
+    the fixed [initial] state, or for thermal states the energy all run.trajectories of them
+    stay below (step_rule.thermal_energy_bound), with the noise's heating over the run; None
+    when run.steps_per_period overrides the rule."""
+    from scipy import constants as sc
+
+    from .integrators.fast_rigid import rigid_rate_bound, thermal_dof
+    from .integrators.step_rule import thermal_energy_bound
+    from .models import rigid
+
+    if config.run.steps_per_period:
+        return None
+    rotor = system.rotor
+    n = config.run.trajectories
+    if config.initial is not None:
+        q, pi = initial_states(config, system, [0])
+        e = float(rigid.energy(rotor, q, pi)[0]) * sc.k
+    else:
+        e = thermal_energy_bound(system.temperature, n, thermal_dof(rotor))
+    noise = system.noise if system.environment.active else None
+    return rigid_rate_bound(rotor, e, config.run.duration, noise, n)
 
 
 def rigid_kinetic(config: Config) -> str | None:

@@ -2,11 +2,14 @@
 
     integrate_rigid_fast(rotor, feedback, q0, pi0, times, *, steps_per_period=None,
                          temperature=300.0, workers=None, rng_state=None, noise=None,
-                         integrator=None, kinetic=None) -> (q (N, S, 4), pi (N, S, 3))
+                         integrator=None, kinetic=None, max_rate=None)
+        -> (q (N, S, 4), pi (N, S, 3))
 
 Same composition table (nanorotor.integrators.compositions, default blanes-moan-6) and step rule
 (.step_rule: steps per period from the feedback depth) as the symmetric top, with the period of
-the fastest small-angle libration. The drift (free rigid body) is split as in .rigid_flows; the
+the fastest small-angle libration, and besides it the rate rule (.step_rule, issue 22): at most
+RATE_STEP rad of rotation per step at the ensemble's rotation-rate bound
+(:func:`rigid_rate_bound`). The drift (free rigid body) is split as in .rigid_flows; the
 named kinetic splittings are :data:`KINETIC_SPLITTINGS` and :data:`BALANCED`, the default
 (:func:`drift_plan`; measured in docs/integrator.md). As in the symmetric top's kernel, chi(t) is
 evaluated at the start of each step (a breakpoint within 1e-6 dt after a step start counts as at
@@ -31,7 +34,15 @@ from ..models.rigid import (
 )
 from ..noise.rigid_noise import RigidNoise, rigid_ou_parameters, rigid_shot_parameters
 from .compositions import Composition, composition
-from .step_rule import choose_step, steps_per_period_for
+from .step_rule import (
+    RATE_STEP_EXACT,
+    RATE_STEP_SPLIT,
+    choose_step,
+    rate_bound,
+    rate_limited_steps,
+    steps_per_period_for,
+    thermal_energy_bound,
+)
 
 __all__ = [
     "KINETIC_SPLITTINGS",
@@ -40,6 +51,9 @@ __all__ = [
     "rigid_kernel_parameters",
     "rigid_step",
     "rigid_feedback_depth",
+    "rigid_rate_bound",
+    "rigid_rate_inertia",
+    "thermal_dof",
     "drift_sequence",
     "drift_plan",
     "BALANCED",
@@ -196,6 +210,56 @@ def rigid_feedback_depth(
     )
 
 
+def rigid_rate_inertia(rotor: RigidRotor) -> float:
+    """The smallest moment (kg m^2) about which a rotation moves the body's axes: the smallest
+    moment, or for a body with two equal moments the pair's (its spin about the symmetry axis is
+    solved exactly by the drift and moves no polarizability axis)."""
+    m = np.asarray(rotor.inertia, dtype=float)
+    s = rotor.symmetry_axis
+    return float(np.min(np.delete(m, s)) if s is not None else np.min(m))
+
+
+def thermal_dof(rotor: RigidRotor) -> int:
+    """Quadratic degrees of freedom of eps at small angles: the kinetic ones (3; 2 for a
+    symmetric top, whose spin eps leaves out) and one per confined libration mode."""
+    w = np.asarray(libration_modes(rotor)[0])
+    confined = int(np.sum(w > 1e-3 * np.max(w)))
+    return (3 if rotor.symmetry_axis is None else 2) + confined
+
+
+def rigid_rate_bound(
+    rotor: RigidRotor,
+    energy: float,
+    duration: float = 0.0,
+    noise: RigidNoise | None = None,
+    n_states: int = 1,
+) -> float:
+    """A bound (rad/s) of the rotation rate |Omega| an ensemble reaches in a run (step_rule's
+    rate rule): sqrt(2 E / I) (:func:`rigid_rate_inertia`) with
+
+        E = max(energy, E_gas) + E_shot,
+
+    ``energy`` (J) the largest eps of the initial states, E_gas the energy that ``n_states``
+    canonical states at the gas temperature stay below (step_rule.thermal_energy_bound; with
+    gas the ensemble relaxes towards them, and its mean energy never exceeds the larger of the
+    initial and the gas's), E_shot the same bound for a canonical spread of mean H_shot
+    ``duration`` (the diffusive gain of shot noise, H_shot its heating rate at equilibrium,
+    K/s). The
+    feedback is taken not to heat (a heating loop is caught afterwards: integrate_rigid_fast
+    warns when the samples exceed the bound)."""
+    E = float(energy)
+    dof = thermal_dof(rotor)
+    if noise is not None and noise.gas:
+        E = max(E, thermal_energy_bound(noise.gas_temperature, n_states, dof))
+    if noise is not None and noise.wavelength is not None and duration > 0:
+        from ..noise.rigid_noise import rigid_shot_noise_heating_rate
+
+        heat = rigid_shot_noise_heating_rate(rotor, noise.wavelength) * float(duration)  # K
+        if heat > 0:  # diffusive: the N states' gains spread as a canonical tail of mean heat
+            E += thermal_energy_bound(2.0 * heat / dof, n_states, dof)
+    return rate_bound(E, rigid_rate_inertia(rotor))
+
+
 def rigid_step(
     rotor: RigidRotor,
     feedback: RigidFeedback | None,
@@ -203,17 +267,24 @@ def rigid_step(
     *,
     steps_per_period: float | None = None,
     temperature: float = 300.0,
+    max_rate: float | None = None,
+    kinetic: str | None = None,
 ) -> tuple[float, int]:
     """(dt, steps_per_sample) for samples ``interval`` apart: steps per period of the fastest
-    libration from the feedback depth (step_rule.steps_per_period_for) unless given."""
+    libration from the feedback depth (step_rule.steps_per_period_for), raised where the
+    ensemble's rotation-rate bound ``max_rate`` (rad/s, :func:`rigid_rate_bound`) asks for more
+    (step_rule.rate_limited_steps, at RATE_STEP_EXACT for ``kinetic="exact"``, else
+    RATE_STEP_SPLIT); ``steps_per_period``, when given, overrides both."""
     w = max(libration_modes(rotor)[0])
     if not w > 0:
         raise ValueError(
             "the rotor has no confined libration (E0 = 0?): the step rule needs a libration period"
         )
-    spp = steps_per_period or steps_per_period_for(
-        rigid_feedback_depth(rotor, feedback, temperature)
-    )
+    if steps_per_period:
+        return choose_step(float(w), interval, steps_per_period)
+    spp = steps_per_period_for(rigid_feedback_depth(rotor, feedback, temperature))
+    rate_step = RATE_STEP_EXACT if kinetic == EXACT else RATE_STEP_SPLIT
+    spp = rate_limited_steps(spp, float(w), max_rate, rate_step)
     return choose_step(float(w), interval, spp)
 
 
@@ -304,9 +375,16 @@ def integrate_rigid_fast(
     noise: RigidNoise | None = None,
     integrator: Composition | str | None = None,
     kinetic: str | None = None,
+    max_rate: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(q, pi) samples, (N, S, 4) and (N, S, 3), at equally spaced ``times`` (s; times[0] is the
     time of the initial states q0 (N, 4), pi0 (N, 3) kg m^2/s, body frame).
+
+    ``max_rate`` (rad/s): the ensemble's rotation-rate bound of the step rule (rigid_step);
+    default: :func:`rigid_rate_bound` of the given states (their largest eps, the noise and the
+    run's duration). The step then depends on the states, so to run an ensemble in chunks or to
+    continue a run bitwise, pass the whole ensemble's value (nanorotor.ensemble does). A
+    RuntimeWarning says when the samples rotate faster than the bound (heating beyond it).
 
     ``steps_per_period``: overrides the step rule (per period of the fastest libration);
     ``temperature`` (K): sets the feedback depth of the step rule (the run's temperature);
@@ -336,8 +414,19 @@ def integrate_rigid_fast(
     interval = float(times[1] - times[0])
     if not interval > 0 or not np.allclose(np.diff(times), interval, rtol=1e-9, atol=0.0):
         raise ValueError("times must be increasing and equally spaced")
+    if steps_per_period is None and max_rate is None and N > 0:
+        from ..models.rigid import energy
+
+        eps_max = float(np.max(energy(rotor, q0, pi0))) * sc.k
+        max_rate = rigid_rate_bound(rotor, eps_max, float(times[-1] - times[0]), noise, N)
     dt, sps = rigid_step(
-        rotor, feedback, interval, steps_per_period=steps_per_period, temperature=temperature
+        rotor,
+        feedback,
+        interval,
+        steps_per_period=steps_per_period,
+        temperature=temperature,
+        max_rate=max_rate,
+        kinetic=kinetic,
     )
     params = rigid_kernel_parameters(
         rotor,
@@ -364,4 +453,32 @@ def integrate_rigid_fast(
     rigid_kernel(q0, pi0, rng_state, out_q, out_pi, params)
     if not math.isfinite(float(np.sum(out_pi))):
         raise RuntimeError("rigid fast integration produced non-finite values")
+    if steps_per_period is None and max_rate:  # 0: the rate rule switched off
+        rate_step = RATE_STEP_EXACT if kinetic == EXACT else RATE_STEP_SPLIT
+        _warn_if_faster(rotor, out_pi, max_rate, rate_step / dt)
     return out_q, out_pi
+
+
+def _warn_if_faster(rotor: RigidRotor, out_pi: np.ndarray, max_rate: float, allowed: float) -> None:
+    """A RuntimeWarning when some sample rotates faster than the step rule's rate bound and
+    than the step allows (``allowed`` = RATE_STEP / dt, rad/s: the rate at which the rate rule
+    would have asked for this step)."""
+    inv = 1.0 / np.asarray(rotor.inertia, dtype=float)
+    if rotor.symmetry_axis is not None:
+        inv[rotor.symmetry_axis] = 0.0  # the exactly solved spin of a symmetric top
+    fastest = 0.0
+    for a in range(0, out_pi.shape[0], 64):  # in blocks: no copy of the whole output
+        w2 = np.einsum("nsk,k->ns", out_pi[a : a + 64] ** 2, inv**2)
+        fastest = max(fastest, float(np.max(w2)))
+    fastest = math.sqrt(fastest)
+    if fastest > max(max_rate, allowed) * (1.0 + 1e-9):
+        import warnings
+
+        warnings.warn(
+            f"a trajectory rotated at |Omega| = {fastest:.3g} rad/s, above the {max_rate:.3g} "
+            "rad/s the step was chosen for (it gained energy from the feedback or the noise "
+            "beyond the rate bound): its rotation error may exceed the default's 1e-6 over "
+            "0.5 ms; give a larger max_rate or steps_per_period (run.steps_per_period)",
+            RuntimeWarning,
+            stacklevel=3,
+        )

@@ -14,6 +14,19 @@ s/m^2 at 300 K) the modulation itself stiffens the trap (m up to ~1 + depth eps/
 step shrinks as 1/sqrt(depth), up to MAX_DEFAULT_STEPS: at 760 Torr and chi = 1e11 (depth 13) the
 trapped mean energy converges only from ~50 steps per period (measured: 501, 477, 441, 449,
 452 K at 13, 26, 52, 104, 208; SE 8 K).
+
+The **rate rule** (issue 22): the step must also resolve the body's own rotation. The general
+engine's error grows with the rotation rate |Omega| of the fastest trajectory (at the default
+split drift as (|Omega| h)^4, from the remainder of the kinetic splitting; with the exact drift
+as (|Omega| h)^6, the composition's), so a body spinning or librating at large amplitude needs
+more steps per libration period than the feedback depth asks. The step is the smaller of the
+libration rule above and h <= RATE_STEP / Omega_max, with Omega_max a bound of the ensemble's
+rotation rate from energy (:func:`rate_bound`): |Omega| <= sqrt(2 E / I_min) whenever the kinetic
+energy is at most E, and T <= eps = T + U - U_min. The rule only binds when rotation is fast
+(:func:`rate_limited_steps` leaves the libration rule's number as it is otherwise, so such runs
+are bitwise unchanged). RATE_STEP_SPLIT and RATE_STEP_EXACT are the rotation per step at the
+bound that kept the rotation-matrix error <= 1e-6 over 0.5 ms on every measured non-chaotic
+state (benchmarks/step_rule_states.py, docs/integrator.md "The rate rule").
 """
 
 from __future__ import annotations
@@ -36,6 +49,12 @@ __all__ = [
     "choose_step",
     "feedback_depth",
     "default_steps_per_period",
+    "RATE_STEP_SPLIT",
+    "RATE_STEP_EXACT",
+    "THERMAL_TAIL",
+    "thermal_energy_bound",
+    "rate_bound",
+    "rate_limited_steps",
 ]
 
 STEPS_WEAK_FEEDBACK: int = 10
@@ -43,6 +62,12 @@ STEPS_STRONG_FEEDBACK: int = 13
 WEAK_FEEDBACK_DEPTH: float = 0.015
 STRONG_FEEDBACK_DEPTH: float = 0.15
 MAX_DEFAULT_STEPS: int = 256
+#: rotation per step (rad) at the rate bound: the general engine's split drift (casimir-balanced)
+RATE_STEP_SPLIT: float = 0.05
+#: the same with the exact drift (kinetic="exact")
+RATE_STEP_EXACT: float = 0.12
+#: a thermal ensemble's energy bound is exceeded by any of its N states with this probability
+THERMAL_TAIL: float = 0.1
 
 
 def steps_per_period_for(depth: float) -> int:
@@ -99,3 +124,40 @@ def default_steps_per_period(system: System, composition: Composition = DEFAULT_
         need = composition.min_delay_steps() * system.period / fb.delay
         spp = max(spp, math.ceil(need * (1.0 + 1e-9)))
     return spp
+
+
+def thermal_energy_bound(temperature: float, n_states: int, dof: int) -> float:
+    """E (J) that all of ``n_states`` canonical states at ``temperature`` (K) stay below with
+    probability 1 - THERMAL_TAIL: x k_B T with n Q(dof/2, x) = THERMAL_TAIL, Q the regularised
+    upper incomplete gamma function (eps of a state with ``dof`` quadratic degrees of freedom
+    is Gamma(dof/2)-distributed in units of k_B T; the potential's anharmonic part only lowers
+    its tail)."""
+    from scipy.special import gammainccinv
+
+    if not (temperature > 0 and n_states >= 1 and dof >= 1):
+        raise ValueError("temperature, n_states and dof must be positive")
+    x = float(gammainccinv(0.5 * dof, min(1.0, THERMAL_TAIL / n_states)))
+    return x * sc.k * temperature
+
+
+def rate_bound(energy: float, inertia_min: float) -> float:
+    """sqrt(2 E / I_min) (rad/s): the largest |Omega| of a rigid body whose kinetic energy is at
+    most ``energy`` (J), I_min its smallest moment (kg m^2) about a rotation that counts."""
+    if not (energy >= 0 and inertia_min > 0):
+        raise ValueError("energy must be >= 0 and inertia_min > 0")
+    return math.sqrt(2.0 * energy / inertia_min)
+
+
+def rate_limited_steps(
+    steps_per_period: float, omega: float, max_rate: float | None, rate_step: float
+) -> float:
+    """Steps per period of ``omega`` that also keep the rotation per step at ``max_rate``
+    (rad/s) below ``rate_step`` (rad): ``steps_per_period`` itself (the same object, so the step
+    is bitwise today's) unless 2 pi max_rate / (omega rate_step) is larger, capped at
+    MAX_DEFAULT_STEPS times 4."""
+    if max_rate is None or not (max_rate > 0):
+        return steps_per_period
+    need = 2.0 * math.pi * max_rate / (omega * rate_step)
+    if need <= steps_per_period:
+        return steps_per_period
+    return float(min(4 * MAX_DEFAULT_STEPS, math.ceil(need * (1.0 + 1e-12))))
