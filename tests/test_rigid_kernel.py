@@ -478,24 +478,25 @@ def test_config_rate_bound_is_the_whole_ensembles():
     from nanorotor.ensemble import rigid_max_rate, trajectory_observables
     from nanorotor.integrators.step_rule import thermal_energy_bound
 
-    cfg = parse_config(
-        {
-            "particle": {
-                "shape": "rigid",
-                "mass": "2.06e-17 kg",
-                "moments_of_inertia": list(EXAMPLE["moments_of_inertia"]),
-                "polarizability": list(EXAMPLE["polarizability"]),
-                "feedback_length": "85 nm",
-            },
-            "trap": {"field_amplitude": "1.4e7 V/m", "ellipticity": 0.39},
-            "run": {"trajectories": 50, "duration": "10 us", "seed": 4},
-            "output": {"sample_interval": "2 us", "variables": ["quaternion"]},
+    data = {
+        "particle": {
+            "shape": "rigid",
+            "mass": "2.06e-17 kg",
+            "moments_of_inertia": list(EXAMPLE["moments_of_inertia"]),
+            "polarizability": list(EXAMPLE["polarizability"]),
+            "feedback_length": "85 nm",
         },
-        "(test)",
-    )
+        "trap": {"field_amplitude": "1.4e7 V/m", "ellipticity": 0.39},
+        "run": {"trajectories": 50, "duration": "10 us", "seed": 4, "step_rule": "any-state"},
+        "output": {"sample_interval": "2 us", "variables": ["quaternion"]},
+    }
+    cfg = parse_config(data, "(test)")
     s = cfg.system()
     e = thermal_energy_bound(300.0, 50, 6)
     assert rigid_max_rate(cfg, s) == pytest.approx(math.sqrt(2 * e / 0.3e-31), rel=1e-12)
+    # the default step rule (run.step_rule unset: "libration") leaves the rate rule off
+    default = parse_config({**data, "run": {**data["run"], "step_rule": "libration"}})
+    assert rigid_max_rate(default, s) == 0.0
     whole = trajectory_observables(cfg, np.arange(3))["quaternion"]
     one = trajectory_observables(cfg, np.array([2]))["quaternion"]
     assert np.array_equal(whole[2:], one)

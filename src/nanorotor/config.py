@@ -449,6 +449,11 @@ class RunConfig(_Section):
     chunk_size: int = Field(default=256, ge=1)
     #: which engine runs the body (nanorotor.engines); absent: "auto"
     engine: Literal["auto", "symmetric", "general"] | None = None
+    #: the general engine's step rule: "libration" (absent: the libration frequencies and the
+    #: feedback depth) or "any-state" (also at most a fixed rotation per step at the ensemble's
+    #: rotation-rate bound; rotation error <= 1e-6 over 0.5 ms for any state, at 3-15x the
+    #: steps; docs/integrator.md "The rate rule")
+    step_rule: Literal["libration", "any-state"] | None = None
     #: the fast engine's free rotation between kicks (general bodies): "split" (the default,
     #: unset: the symmetric top plus a split remainder) or "exact" (Jacobi elliptic functions);
     #: docs/integrator.md says when each wins. Unset stays out of the resolved config.

@@ -190,7 +190,8 @@ def rigid_max_rate(config: Config, system: RigidSystem) -> float | None:
     every chunk, so chunking changes no number; fast_rigid.rigid_rate_bound): from the eps of
     the fixed [initial] state, or for thermal states the energy all run.trajectories of them
     stay below (step_rule.thermal_energy_bound), with the noise's heating over the run; None
-    when run.steps_per_period overrides the rule."""
+    when run.steps_per_period overrides the rule; 0 (the rate rule off: the libration rule
+    alone) unless run.step_rule = "any-state"."""
     from scipy import constants as sc
 
     from .integrators.fast_rigid import rigid_rate_bound, thermal_dof
@@ -199,6 +200,8 @@ def rigid_max_rate(config: Config, system: RigidSystem) -> float | None:
 
     if config.run.steps_per_period:
         return None
+    if config.run.step_rule != "any-state":
+        return 0.0
     rotor = system.rotor
     n = config.run.trajectories
     if config.initial is not None:
