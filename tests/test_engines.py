@@ -57,6 +57,7 @@ def test_every_row_is_missing_from_exactly_one_engine():
         ({"run": {"engine": "general"}}, "general"),
         ({"run": {"engine": "symmetric"}}, "symmetric"),
         ({"feedback": {"signal": "py", "strength": 1e8, "delay": "1 us"}}, "symmetric"),
+        ({"run": {"step_rule": "any-state"}}, "general"),
     ],
 )
 def test_auto_takes_the_symmetric_fast_path_where_it_applies(data, engine):

@@ -109,6 +109,14 @@ FEATURES: tuple[Feature, ...] = (
         lambda c: c.environment.rotational_damping is not None,
     ),
     Feature(
+        "run.step_rule = 'any-state'",
+        False,
+        True,
+        "the symmetric engine's step follows from the libration alone (its tail states' error "
+        "is measured in docs/integrator.md)",
+        lambda c: c.run.step_rule == "any-state",
+    ),
+    Feature(
         "initial Euler angles (alpha, beta, gamma, ...)",
         True,
         False,
