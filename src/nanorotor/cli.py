@@ -444,7 +444,8 @@ def detect(
 @app.command()
 def reproduce(
     target: Annotated[
-        str, typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | noise | all")
+        str,
+        typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | noise | asymmetric | all"),
     ] = "all",
     trajectories: Annotated[
         int | None, typer.Option(help="trajectories per ensemble; default: the paper's counts")
