@@ -324,7 +324,7 @@ def run_ensemble(
             hint=shrink_hint(config),
             notify=notify,
         )
-        try:
+        with store.lifetime():
             S, names = config.n_samples, config.output.variables
             kw = size_kwargs(config)
             results_bytes = results_file_bytes([*names, *TRAJECTORY_VARIABLES], N, S, **kw)
@@ -348,11 +348,6 @@ def run_ensemble(
                 **results_layout(config, bounds),
                 check=lambda: guard.check(done, N),
             )
-        except BaseException:
-            if not store.chunks:
-                store.remove()  # nothing to resume from: leave no empty checkpoint dir
-            raise
-        store.remove()
     return output
 
 

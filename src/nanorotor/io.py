@@ -701,6 +701,19 @@ class ChunkStore:
     def remove(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)
 
+    @contextmanager
+    def lifetime(self) -> Iterator[ChunkStore]:
+        """The checkpoints around a run's work: removed when the body finishes (the results
+        file is complete), kept when it fails with finished chunks to resume from, and removed
+        when it fails before any chunk was finished (no empty checkpoint directory is left)."""
+        try:
+            yield self
+        except BaseException:
+            if not self.chunks:
+                self.remove()
+            raise
+        self.remove()
+
     @staticmethod
     def discard_redundant(output: Path, config: dict) -> None:
         """Remove the checkpoints beside a finished ``output`` if they are of the same config
@@ -766,56 +779,31 @@ def _string_kw(data: np.ndarray) -> dict:
     return {}
 
 
-def write_results(
-    store: ChunkStore,
-    output: Path,
-    *,
-    variables,
-    times,
-    n_traj: int,
-    bounds: list[tuple[int, int]],
-    attrs: dict,
-    grid: PointGrid = SINGLE_POINT,
-    check: Callable[[], None] | None = None,
-    on_chunk: ChunkHook | None = None,
-    finish: Callable[[h5netcdf.File], None] | None = None,
-    reductions=None,
-    series_dtype: str = "float64",
-) -> None:
+def write_results(store: ChunkStore, output: Path, **layout) -> None:
     """The results writer of runs and sweeps: stream every chunk file into ``output``
-    atomically (via ``output.partial``), in the fixed order of points and trajectory bounds
-    (:func:`fill_results`; ``simulate`` fills an in-memory file through the same function).
+    atomically (via ``output.partial``), in the fixed order of points and trajectory bounds.
+    ``layout``: the keyword arguments of :func:`fill_results` (``simulate`` fills an in-memory
+    file through the same function).
 
     ``check()`` is called before each chunk (it raises to stop: an interrupt); the partial file
     is then removed. A full disk raises :class:`~nanorotor.safety.WriteFailed`.
     """
     output = Path(output)
     tmp = output.with_name(output.name + ".partial")
-    names = _result_names(variables)
-    itemsize = np.dtype(series_dtype).itemsize
     needed = results_file_bytes(
-        names, n_traj, len(times), grid.shape, reductions=reductions, itemsize=itemsize
+        _result_names(layout["variables"]),
+        layout["n_traj"],
+        len(layout["times"]),
+        layout.get("grid", SINGLE_POINT).shape,
+        reductions=layout.get("reductions"),
+        itemsize=np.dtype(layout.get("series_dtype", "float64")).itemsize,
     )
 
     def failure(path: Path, n: int, cause: BaseException) -> WriteFailed:
         return store.failure(output, n, cause)
 
     with netcdf_writer(tmp, needed, failure) as f:
-        fill_results(
-            f,
-            store,
-            variables=variables,
-            times=times,
-            n_traj=n_traj,
-            bounds=bounds,
-            attrs=attrs,
-            grid=grid,
-            check=check,
-            on_chunk=on_chunk,
-            finish=finish,
-            reductions=reductions,
-            series_dtype=series_dtype,
-        )
+        fill_results(f, store, **layout)
     try:
         os.replace(tmp, output)
     except OSError as exc:

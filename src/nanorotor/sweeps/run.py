@@ -434,7 +434,7 @@ def run_sweep(
         bounds, tasks = _tasks(plan, size)
         pending = [t for t in tasks if not store.done(t[0])]
         done = total - sum(b[1] - b[0] for _, _, b in pending)
-        try:
+        with store.lifetime():
             if store.chunks:  # resuming: what is left
                 ensure_space(
                     store,
@@ -464,11 +464,6 @@ def run_sweep(
             _assemble(
                 plan, store, bounds, output, _file_attrs(plan), lambda: guard.check(done, total)
             )
-        except BaseException:
-            if not store.chunks:
-                store.remove()  # nothing to resume from: leave no empty checkpoint dir
-            raise
-        store.remove()
     return output
 
 
