@@ -156,3 +156,45 @@ def test_quaternion_and_mode_energy_of_the_dumbbell():
     assert np.allclose(modes[..., 1] + modes[..., 2], e, rtol=3e-4)
     spin = modes[..., 0]
     assert np.allclose(spin, spin[:, :1], rtol=1e-9)
+
+
+EULER = {
+    "alpha": 0.05,
+    "beta": 1.52,
+    "gamma": 0.3,
+    "alpha_dot": 1e5,
+    "beta_dot": -2e5,
+    "omega3": 3e5,
+}
+
+
+def test_euler_angles_give_the_same_state_on_both_engines():
+    """[initial] by Euler angles on the general engine (R = Rz Ry Rz and the body rates of
+    Eqs. A7-A9) is the symmetric engine's state: equal at t = 0 to rounding, and the two runs
+    agree to 1e-8 at 40 steps per period."""
+    cfg = {**BASE, "initial": EULER}
+    a, b = (
+        nanorotor.simulate(cfg, {"run.engine": e, "run.steps_per_period": 40}, progress=False)
+        for e in ("symmetric", "general")
+    )
+    for v in ("energy", "p_y", "p_z", "tip_z"):
+        x, y = a[v].values, b[v].values
+        scale = max(1.0, float(np.max(np.abs(x))))
+        assert np.max(np.abs(y[:, 0] - x[:, 0])) < 1e-12 * scale, v
+        assert np.max(np.abs(y - x)) < 1e-8 * scale, v
+
+
+def test_a_general_body_takes_euler_angles():
+    data = {"particle": ELLIPSOID, "initial": EULER, "run": {"trajectories": 1, "duration": "4 us"}}
+    cfg = parse_config({**data, "output": {"sample_interval": "2 us"}})
+    q, w = cfg.initial.orientation_and_rates()
+    from nanorotor.models.rigid import rotation_matrix
+
+    R = rotation_matrix(np.array(q))
+    # the body z axis is the direction of the Euler angles (alpha, beta)
+    a, b = EULER["alpha"], EULER["beta"]
+    assert R[:, 2] == pytest.approx(
+        [np.sin(b) * np.cos(a), np.sin(b) * np.sin(a), np.cos(b)], abs=1e-14
+    )
+    assert w[2] == EULER["omega3"]
+    assert cfg.engine == "general"

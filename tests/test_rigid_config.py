@@ -278,10 +278,6 @@ BAD = [
         ["run.method = 'reference'", "noiseless"],
     ),
     (
-        {"particle": TABLE_BODY, "initial": {"alpha": 0.1, "beta": 1.5}},
-        ["initial", "quaternion and body_angular_velocity"],
-    ),
-    (
         {
             "particle": {"shape": "ellipsoid", "semi_axes": ["150 nm", "90 nm", "60 nm"]},
             "environment": {"pressure": "760 Torr"},

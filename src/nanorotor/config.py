@@ -422,6 +422,33 @@ class InitialConfig(_Section):
         w = self.body_angular_velocity
         return (0.0, 0.0, 0.0) if w is None else tuple(float(x) for x in w)
 
+    def orientation_and_rates(self) -> tuple[tuple[float, ...], tuple[float, float, float]]:
+        """(unit quaternion body -> lab (w, x, y, z), body angular velocity (rad/s)) of this
+        state, for any body: as given, or from the z-y'-z'' Euler angles, R = Rz(alpha)
+        Ry(beta) Rz(gamma), with the body rates of paper Eqs. (A7)-(A9): omega1 = beta_dot
+        sin(gamma) - alpha_dot sin(beta) cos(gamma), omega2 = beta_dot cos(gamma) + alpha_dot
+        sin(beta) sin(gamma), omega3 as given."""
+        if self.by_quaternion:
+            return self.unit_quaternion(), self.body_rates()
+        import numpy as np
+
+        from .models.rigid import quaternion_from_matrix
+
+        a, b, g, a_dot, b_dot, w3 = self.euler()
+
+        def rz(t):
+            return np.array(
+                [[math.cos(t), -math.sin(t), 0.0], [math.sin(t), math.cos(t), 0.0], [0, 0, 1.0]]
+            )
+
+        ry = np.array(
+            [[math.cos(b), 0.0, math.sin(b)], [0.0, 1.0, 0.0], [-math.sin(b), 0.0, math.cos(b)]]
+        )
+        q = quaternion_from_matrix(rz(a) @ ry @ rz(g))
+        w1 = b_dot * math.sin(g) - a_dot * math.sin(b) * math.cos(g)
+        w2 = b_dot * math.cos(g) + a_dot * math.sin(b) * math.sin(g)
+        return tuple(float(c) for c in q), (w1, w2, w3)
+
     def euler(self) -> tuple[float, ...]:
         """(alpha, beta, gamma, alpha_dot, beta_dot, omega3), missing rates 0."""
         return tuple(

@@ -117,13 +117,6 @@ FEATURES: tuple[Feature, ...] = (
         lambda c: c.run.step_rule == "any-state",
     ),
     Feature(
-        "initial Euler angles (alpha, beta, gamma, ...)",
-        True,
-        False,
-        "the general engine takes initial.quaternion and body_angular_velocity",
-        lambda c: c.initial is not None and not c.initial.by_quaternion,
-    ),
-    Feature(
         "feedback.detector = 'pbs45' or 'split'",
         True,
         False,

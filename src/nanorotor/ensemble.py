@@ -77,8 +77,9 @@ def initial_states(config: Config, system, indices):
 
         if i is None:
             return rigid.thermal_states(system.rotor, idx, config.run.seed, system.temperature)
-        q = np.tile(np.array(i.unit_quaternion()), (len(idx), 1))
-        pi = np.tile(system.rotor.inertia * np.array(i.body_rates()), (len(idx), 1))
+        q0, w0 = i.orientation_and_rates()
+        q = np.tile(np.array(q0), (len(idx), 1))
+        pi = np.tile(system.rotor.inertia * np.array(w0), (len(idx), 1))
         return q, pi
     if i is not None:
         if i.by_quaternion:
