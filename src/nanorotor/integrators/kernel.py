@@ -71,7 +71,7 @@ class KernelParameters(NamedTuple):
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
-def _splitting_kernel(n0, L0, rng, out_n, out_L, p):
+def _splitting_kernel(n0, L0, rng, out_n, out_L, p, noisy, lab):
     """Lane-vectorised splitting kernel (see module docstring).
 
     Each quantity of a block of _LANES trajectories lives in a short array, and every sub-flow
@@ -91,6 +91,13 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p):
     kick offset + 2) makes every kick use the measured signal of that long ago, interpolated
     (4-point Lagrange) from the step-start history; the modulation is then constant during
     each kick. Before the first delayed sample exists the laser is unmodulated.
+
+    noisy, lab: compile-time gates, None or True. None (the feature is off) removes the code of
+    the gas/shot noise (noisy), or of the detection noise, delay and detector signal (lab),
+    before numba types the kernel (its dead-branch pruning of ``arg is None``): each feature
+    set is its own specialisation, and the defaults compile in about a third of the time (the
+    cold compile in docs/performance.md, "Start-up"). True keeps the code, and the runtime
+    flags in p decide as before; the arithmetic of every path is unchanged.
     """
     inv_ix = p.inv_ix
     a2c2 = p.a2c2
@@ -199,12 +206,12 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p):
                 merge = fsal and not last
                 if merge and j + 1 < nchi:
                     merge = chi_times[j + 1] > t + dt + 1e-6 * dt
-                if noise != 0 and _k == 0:
+                if noisy is not None and noise != 0 and _k == 0:
                     noise_step(lanes, gen, use_gas, use_shot, ou_half, shot_half)
-                if use_det:
+                if lab is not None and use_det:
                     for l in range(W):
                         eta[l] = det_sigma * normal(st, spare, has, l)
-                if use_delay:
+                if lab is not None and use_delay:
                     hrow = step % nhist
                     for l in range(W):
                         x = nx[l]
@@ -259,7 +266,7 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p):
                     if merge and sub == ns - 1:
                         kpend = b[sub]
                         continue
-                    if use_delay:
+                    if lab is not None and use_delay:
                         # ---- kick with the delayed measured signal: m constant over the kick
                         pos = step + koff[sub] - delay
                         i1 = int(math.floor(pos))
@@ -305,7 +312,7 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p):
                             Ly[l] += z * fx * tk
                             Lz[l] += (x * fy - y * fx) * tk
                         continue
-                    if not use_detq:  # ideal signal: g(n) inline
+                    if lab is None or not use_detq:  # ideal signal: g(n) inline
                         for l in range(W):
                             lx = Lx[l]
                             ly = Ly[l]
@@ -394,7 +401,7 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p):
                                     det,
                                 )
                 step += 1
-                if noise != 0:
+                if noisy is not None and noise != 0:
                     # symmetric (Strang) placement: half a noise step before the first and after
                     # the last deterministic step of each sample, a full one (two merged halves,
                     # exact: n is fixed between them) between steps
@@ -566,5 +573,10 @@ def integrate_ensemble(
         det_sigma=det_sigma,
         delay=delay_steps,
     )
-    _splitting_kernel(n0, L0, rng_state, out_n, out_L, params)
+    # compile-time gates (None prunes the code of a feature before numba types it, so a run
+    # compiles only the features it uses): gas/shot noise; the lab's detection noise, delay and
+    # detector signal. Each None implies the runtime flag the kernel tests is off as well.
+    noisy = True if noise else None
+    lab = True if (det_sigma > 0.0 or delay_steps > 0.0 or det[10] != 0.0) else None
+    _splitting_kernel(n0, L0, rng_state, out_n, out_L, params, noisy, lab)
     return out_n, out_L
