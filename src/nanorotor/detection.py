@@ -47,7 +47,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import constants as sc
-from scipy.optimize import brentq
 
 from .particle import Dumbbell, Spheroid
 from .state import axis_from_angles
@@ -458,6 +457,8 @@ def axial_offset_dipole_force(particle: Particle, trap: Trap) -> float:
         grad = -a.real * (u / zr) / (1.0 + u**2) ** 2
         scat = a.imag * (k - 1.0 / (zr * (1.0 + u**2))) / (1.0 + u**2)
         return grad + scat
+
+    from scipy.optimize import brentq  # here: scipy.optimize takes ~0.3 s to import
 
     return brentq(force, 0.0, 1.0, xtol=1e-15) * zr
 

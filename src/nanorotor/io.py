@@ -28,14 +28,17 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import h5netcdf
 import numpy as np
 
 from . import safety
 from ._version import __version__
 from .safety import RunRefused, WriteFailed, describe_difference, first_difference
 from .variables import COMPONENTS, SERIES_VARIABLES, TRAJECTORY_VARIABLES, VARIABLE_ATTRS
+
+if TYPE_CHECKING:
+    import h5netcdf
 
 #: per-trajectory series a results file may hold: the results contract and the detector traces
 _SERIES = (*SERIES_VARIABLES, "p45", "px")
@@ -225,6 +228,8 @@ def netcdf_writer(path: str | Path, needed: int, failure: Failure) -> Iterator[h
     error)`` after the file is closed and removed; an exception of the body (an interrupt)
     also removes the file. On success the file is complete and flushed to the device.
     """
+    import h5netcdf  # here: the size estimates of nanorotor info need no HDF5
+
     with _guarded_file(Path(path), needed, failure) as g:
         f = h5netcdf.File(g, "w")
         try:

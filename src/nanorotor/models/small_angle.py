@@ -57,7 +57,6 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import solve_ivp
 
 from ..feedback.signals import parse_signal
 
@@ -291,6 +290,8 @@ def simulate(
 
     def f(t: float, yflat: FloatArray) -> FloatArray:
         return rhs(t, yflat.reshape(y0.shape), omega_xi, omega_eta, omega_c, chi, R, signal).ravel()
+
+    from scipy.integrate import solve_ivp  # here: ~0.3 s to import, not needed by info
 
     sol = solve_ivp(
         f,

@@ -17,7 +17,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import signal
 
 __all__ = ["PSDPartial", "segment_samples", "psd_frequencies"]
 
@@ -47,6 +46,8 @@ def welch_rows(rows: np.ndarray, sample_interval: float, nperseg: int) -> np.nda
     rows = np.asarray(rows, dtype=np.float64)
     if rows.shape[-1] < nperseg:
         raise ValueError(f"PSD segment of {nperseg} samples is longer than the series")
+    from scipy import signal  # here: scipy.signal takes ~1 s to import (nanorotor info)
+
     _, pxx = signal.welch(
         rows, fs=1.0 / sample_interval, window="hann", nperseg=int(nperseg), axis=-1
     )

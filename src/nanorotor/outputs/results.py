@@ -19,9 +19,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from ..system import System
 from ..variables import SERIES_VARIABLES, VARIABLE_ATTRS
@@ -36,6 +36,9 @@ from .final import FinalPartial
 from .psd import PSDPartial, psd_frequencies, segment_samples
 from .reduction import BLOCK, BlockedPartial
 from .statistics import QUANTILES, MomentsPartial, QuantilePartial
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 __all__ = ["OutputPlan", "ChunkPartials", "output_attrs", "psd_units", "OUTPUT_VARIABLES"]
 
@@ -205,6 +208,8 @@ class OutputPlan:
 
     def dataset(self, partials: ChunkPartials, times: np.ndarray) -> xr.Dataset:
         """The results of complete ``partials`` as a Dataset (see module doc)."""
+        import xarray as xr  # here: xarray (and pandas) take ~0.5 s to import
+
         times = np.asarray(times, dtype=np.float64)
         if times.shape != (self.n_samples,):
             raise ValueError(f"times must be ({self.n_samples},), got {times.shape}")
