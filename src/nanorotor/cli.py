@@ -12,6 +12,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from ._version import __version__
 from .config import Config, ConfigError, load_config
 
 app = typer.Typer(
@@ -21,6 +22,28 @@ app = typer.Typer(
 )
 err = Console(stderr=True)
 out = Console()
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        print(f"nanorotor {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="print the package version and exit",
+        ),
+    ] = False,
+) -> None:
+    """Rotational dynamics of optically levitated nanodumbbells under feedback cooling."""
+
 
 ConfigArg = Annotated[
     Path | None,
@@ -122,6 +145,9 @@ def run(
             )
     wall = time.perf_counter() - t0
     if not quiet:
+        note = prog.compile_note()
+        if note:
+            err.print(note, highlight=False)
         err.print(
             f"wrote {output} ({cfg.run.trajectories} trajectories x "
             f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)",
