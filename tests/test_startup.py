@@ -220,3 +220,58 @@ def test_format_duration():
     assert format_duration(42.4) == "42 s"
     assert format_duration(185) == "3 min 05 s"
     assert format_duration(3720) == "1 h 02 min"
+
+
+# -- the units cache ----------------------------------------------------------------------
+
+
+def test_units_cache_gives_pints_floats_exactly(tmp_path, monkeypatch):
+    """A remembered conversion is the float pint gave (bitwise), read back from the file by a
+    fresh memo; errors still come from pint and are not remembered."""
+    from nanorotor import units
+
+    monkeypatch.setenv(units.CACHE_ENV, str(tmp_path / "units.json"))
+    units._memo.cache_clear()
+    cases = [("85 nm", "m"), ("1e-3 Torr", "Pa"), ("1.5 us", "s"), ("3e9 s/m^2", "s/m^2")]
+    try:
+        direct = [units._pint_to_si(v, u) for v, u in cases]
+        first = [units.to_si(v, u) for v, u in cases]  # pint, then remembered
+        units._memo.cache_clear()
+        again = [units.to_si(v, u) for v, u in cases]  # from the file
+        assert len(units._memo()) == len(cases)
+        assert [x.hex() for x in first] == [x.hex() for x in direct] == [x.hex() for x in again]
+        with pytest.raises(ValueError, match="wrong unit"):
+            units.to_si("85 nm", "s")
+        assert "s|85 nm" not in units._memo()
+        # a file of another pint or nanorotor version is ignored
+        path = tmp_path / "units.json"
+        path.write_text(path.read_text().replace("pint ", "pint 0.0 was "))
+        units._memo.cache_clear()
+        assert units._memo() == {}
+    finally:
+        units._memo.cache_clear()
+
+
+def test_info_on_a_warm_units_cache_does_not_import_pint(tmp_path):
+    script = textwrap.dedent(
+        """
+        import sys
+        from nanorotor.cli import app
+        try:
+            app(["info", "--json"])
+        except SystemExit as exc:
+            assert not exc.code, exc.code
+        print("PINT", "pint" in sys.modules)
+        """
+    )
+    env = _env(NANOROTOR_UNITS_CACHE=str(tmp_path / "units.json"))
+    first, second = (
+        subprocess.run(
+            [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300
+        )
+        for _ in range(2)
+    )
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stdout.strip().endswith("PINT True")
+    assert second.stdout.strip().endswith("PINT False")
+    assert first.stdout.replace("PINT True", "") == second.stdout.replace("PINT False", "")
