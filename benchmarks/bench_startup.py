@@ -1,0 +1,233 @@
+"""Start-up cost of the command line: wall time of short commands in fresh processes.
+
+    python benchmarks/bench_startup.py [--repeat 5] [--cold] [--cold-repeat 3] [--breakdown]
+
+Each command runs in a fresh subprocess (``python -m nanorotor.cli ...``, the package this
+interpreter imports, so ``PYTHONPATH=src`` measures a source tree), ``--repeat`` times; the
+table gives the median, min and max wall time:
+
+* ``--version``, ``info``, ``info --json``;
+* ``run --output <tmp> --overwrite --quiet`` on the built-in defaults (100 trajectories x 1 ms,
+  figures and netCDF file included), with the numba cache warm (one unmeasured run first);
+* with ``--cold``: the same run with an empty numba cache, ``NUMBA_CACHE_DIR`` pointing at a
+  fresh temporary folder each time (the package's own cache is not touched), and the compile
+  time the run reports on stderr (without ``--quiet``).
+
+``--breakdown`` adds, in one fresh process each: the slowest imports of ``info`` and of ``run``
+(``python -X importtime``, cumulative), the time each kernel of a default run takes to load
+from the numba cache (``Cache.load_overload``, per kernel) or to compile, and the parts of a
+default run (config, size estimate, ensemble, figures).
+
+The machine is shared: the load average (``/proc/loadavg``) is printed beside each row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CLI = [sys.executable, "-m", "nanorotor.cli"]
+
+
+def loadavg() -> str:
+    try:
+        return Path("/proc/loadavg").read_text().split()[0]
+    except OSError:  # pragma: no cover - not Linux
+        return "?"
+
+
+def timed(cmd: list[str], env: dict | None = None, cwd: str | None = None):
+    """(wall seconds, completed process) of one fresh subprocess."""
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
+    return wall, proc
+
+
+def row(name: str, walls: list[float], loads: list[str], extra: str = "") -> str:
+    med = statistics.median(walls)
+    return (
+        f"| {name} | {med:.2f} s | {min(walls):.2f}-{max(walls):.2f} s | {len(walls)} | "
+        f"{' '.join(loads)} |{extra}"
+    )
+
+
+def measure(name, cmd, repeat, env=None, cwd=None, parse=None):
+    walls, loads, notes = [], [], []
+    for _ in range(repeat):
+        loads.append(loadavg())
+        try:
+            wall, proc = timed(cmd, env, cwd)
+        except SystemExit as exc:  # e.g. --version before it existed
+            print(f"| {name} | failed: {str(exc).splitlines()[0]} | | | |", flush=True)
+            return []
+        walls.append(wall)
+        if parse:
+            notes.append(parse(proc))
+    extra = f" {' / '.join(n for n in notes if n)} |" if parse else ""
+    line = row(name, walls, loads, extra)
+    print(line, flush=True)
+    return walls
+
+
+_COMPILED = re.compile(r"compiled in ([0-9.]+) s")
+
+
+def compile_note(proc) -> str:
+    m = _COMPILED.search(proc.stderr)
+    return f"{m.group(1)} s" if m else "(no compile line)"
+
+
+def breakdown(tmp: Path) -> None:
+    env = dict(os.environ)
+    for label, args in (
+        ("info", ["info", "--json"]),
+        ("run", ["run", "--output", str(tmp / "b.nc"), "--overwrite", "--quiet"]),
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-X", "importtime", "-m", "nanorotor.cli", *args],
+            env=env,
+            cwd=tmp,
+            capture_output=True,
+            text=True,
+        )
+        rows = []
+        for line in proc.stderr.splitlines():
+            m = re.match(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)", line)
+            if m:
+                rows.append((int(m.group(2)), len(m.group(3)), m.group(4)))
+        top = [r for r in rows if r[1] <= 3]  # top-level and their first children
+        top.sort(reverse=True)
+        print(f"\nslowest imports of `{label}` (cumulative, -X importtime):")
+        for us, depth, mod in top[:12]:
+            print(f"  {us / 1e6:6.3f} s  {'  ' * (depth // 2)}{mod}")
+    print("\nparts of a default run (one fresh process, warm cache):")
+    proc = subprocess.run(
+        [sys.executable, "-c", _PARTS, str(tmp / "p.nc")],
+        env=env,
+        cwd=tmp,
+        capture_output=True,
+        text=True,
+    )
+    print(proc.stdout + proc.stderr)
+
+
+#: the parts of a default run, timed in one process, and each kernel's cache load or compile
+_PARTS = r"""
+import sys, time
+T = {}
+t = time.perf_counter()
+import numba.core.caching as caching
+T['import numba'] = time.perf_counter() - t
+loads = []
+_orig = caching.Cache.load_overload
+def load_overload(self, sig, target_context):
+    t = time.perf_counter()
+    res = _orig(self, sig, target_context)
+    loads.append((self._name, time.perf_counter() - t, res is not None))
+    return res
+caching.Cache.load_overload = load_overload
+from numba.core import event
+compiles = []
+class Rec(event.Listener):
+    def on_start(self, ev):
+        self.t = time.perf_counter()
+    def on_end(self, ev):
+        compiles.append((ev.data['dispatcher'].py_func.__qualname__, time.perf_counter() - self.t))
+event.register('numba:compile', Rec())
+out = sys.argv[1]
+t = time.perf_counter()
+from nanorotor.config import load_config
+cfg = load_config(None)
+T['import config + load defaults'] = time.perf_counter() - t
+t = time.perf_counter()
+from nanorotor import cli
+T['import cli'] = time.perf_counter() - t
+t = time.perf_counter()
+cli._file_sizes(cfg)
+T['size estimate'] = time.perf_counter() - t
+t = time.perf_counter()
+from nanorotor.ensemble import run_ensemble
+T['import ensemble'] = time.perf_counter() - t
+t = time.perf_counter()
+run_ensemble(cfg, out)
+T['run_ensemble (kernels, chunks, netCDF)'] = time.perf_counter() - t
+t = time.perf_counter()
+import xarray as xr
+from nanorotor.plots import plot_run_summary
+T['import xarray + plots (matplotlib)'] = time.perf_counter() - t
+t = time.perf_counter()
+with xr.open_dataset(out, engine='h5netcdf') as ds:
+    plot_run_summary(ds, out[:-3] + '_energy.png', cfg.environment.temperature)
+T['figure'] = time.perf_counter() - t
+for k, v in T.items():
+    print(f'  {v:6.3f} s  {k}')
+for name, dt, hit in loads:
+    print(f'  {dt:6.3f} s  cache {"load" if hit else "miss"}: {name}')
+for name, dt in compiles:
+    print(f'  {dt:6.3f} s  compile: {name}')
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--repeat", type=int, default=5, help="runs per command (median)")
+    ap.add_argument("--cold", action="store_true", help="also the first run, empty numba cache")
+    ap.add_argument("--cold-repeat", type=int, default=None, help="cold runs (default --repeat)")
+    ap.add_argument("--breakdown", action="store_true", help="imports, cache loads, run parts")
+    ap.add_argument("--skip-warm", action="store_true", help="only --cold / --breakdown")
+    args = ap.parse_args()
+    import nanorotor
+
+    with open("/proc/cpuinfo") if Path("/proc/cpuinfo").exists() else open(os.devnull) as f:
+        cpu = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), "?")
+    print(
+        f"nanorotor {nanorotor.__version__} from {Path(nanorotor.__file__).parent}; "
+        f"python {sys.version.split()[0]}; {os.cpu_count()} cores ({cpu}); "
+        f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}"
+    )
+    with tempfile.TemporaryDirectory(prefix="bench_startup_") as d:
+        tmp = Path(d)
+        out = str(tmp / "r.nc")
+        run = [*CLI, "run", "--output", out, "--overwrite", "--quiet"]
+        print("\n| command | median | min-max | runs | load average before each |")
+        print("|---|---|---|---|---|")
+        if not args.skip_warm:
+            timed(run, cwd=d)  # warm the numba cache (and the OS's file cache)
+            measure("`nanorotor --version`", [*CLI, "--version"], args.repeat, cwd=d)
+            measure("`nanorotor info`", [*CLI, "info"], args.repeat, cwd=d)
+            measure("`nanorotor info --json`", [*CLI, "info", "--json"], args.repeat, cwd=d)
+            measure("`nanorotor run` (defaults, warm cache)", run, args.repeat, cwd=d)
+        if args.cold:
+            walls, loads, notes = [], [], []
+            for _ in range(args.cold_repeat or args.repeat):
+                with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
+                    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+                    loads.append(loadavg())
+                    cmd = [*CLI, "run", "--output", out, "--overwrite"]
+                    wall, proc = timed(cmd, env=env, cwd=d)
+                    walls.append(wall)
+                    notes.append(compile_note(proc))
+            print(
+                row(
+                    "`nanorotor run` (defaults, empty numba cache)",
+                    walls,
+                    loads,
+                    f" compile reported: {', '.join(notes)} |",
+                )
+            )
+        if args.breakdown:
+            breakdown(tmp)
+
+
+if __name__ == "__main__":
+    main()
