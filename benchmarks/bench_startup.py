@@ -10,8 +10,12 @@ table gives the median, min and max wall time:
 * ``run --output <tmp> --overwrite --quiet`` on the built-in defaults (100 trajectories x 1 ms,
   figures and netCDF file included), with the numba cache warm (one unmeasured run first);
 * with ``--cold``: the same run with an empty numba cache, ``NUMBA_CACHE_DIR`` pointing at a
-  fresh temporary folder each time (the package's own cache is not touched), and the compile
-  time the run reports on stderr (without ``--quiet``).
+  fresh temporary folder each time (the package's own cache is not touched; the units cache,
+  ``NANOROTOR_UNITS_CACHE``, is a fresh file there too), and the compile time the run reports
+  on stderr (without ``--quiet``).
+
+Each row gives the wall time and the CPU time (user + system, from ``wait4``) of the child:
+on a shared machine the wall time grows with the other work, the CPU time much less.
 
 ``--breakdown`` adds, in one fresh process each: the slowest imports of ``info`` and of ``run``
 (``python -X importtime``, cumulative), the time each kernel of a default run takes to load
@@ -43,43 +47,57 @@ def loadavg() -> str:
         return "?"
 
 
+class Done:
+    """What a finished subprocess left: exit status, stderr, CPU seconds (user + system)."""
+
+    def __init__(self, returncode: int, stderr: str, cpu: float) -> None:
+        self.returncode, self.stderr, self.cpu = returncode, stderr, cpu
+
+
 def timed(cmd: list[str], env: dict | None = None, cwd: str | None = None):
-    """(wall seconds, completed process) of one fresh subprocess."""
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True)
-    wall = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
-    return wall, proc
+    """(wall seconds, :class:`Done`) of one fresh subprocess; its CPU time from wait4, which
+    the other work on a shared machine inflates much less than the wall time."""
+    with tempfile.TemporaryFile("w+") as errf:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=errf)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        errf.seek(0)
+        done = Done(proc.returncode, errf.read(), usage.ru_utime + usage.ru_stime)
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stderr}")
+    return wall, done
 
 
-def row(name: str, walls: list[float], loads: list[str], extra: str = "") -> str:
+def row(name: str, walls: list[float], cpus: list[float], loads: list[str], extra="") -> str:
     med = statistics.median(walls)
     return (
-        f"| {name} | {med:.2f} s | {min(walls):.2f}-{max(walls):.2f} s | {len(walls)} | "
-        f"{' '.join(loads)} |{extra}"
+        f"| {name} | {med:.2f} s | {min(walls):.2f}-{max(walls):.2f} s | "
+        f"{statistics.median(cpus):.2f} s | {len(walls)} | {' '.join(loads)} |{extra}"
     )
 
 
 def measure(name, cmd, repeat, env=None, cwd=None, parse=None):
-    walls, loads, notes = [], [], []
+    walls, cpus, loads, notes = [], [], [], []
     for _ in range(repeat):
         loads.append(loadavg())
         try:
             wall, proc = timed(cmd, env, cwd)
         except SystemExit as exc:  # e.g. --version before it existed
-            print(f"| {name} | failed: {str(exc).splitlines()[0]} | | | |", flush=True)
+            print(f"| {name} | failed: {str(exc).splitlines()[0]} | | | | |", flush=True)
             return []
         walls.append(wall)
+        cpus.append(proc.cpu)
         if parse:
             notes.append(parse(proc))
     extra = f" {' / '.join(n for n in notes if n)} |" if parse else ""
-    line = row(name, walls, loads, extra)
+    line = row(name, walls, cpus, loads, extra)
     print(line, flush=True)
     return walls
 
 
-_COMPILED = re.compile(r"compiled in ([0-9.]+) s")
+_COMPILED = re.compile(r"compiled kernels in ([0-9.]+) s")
 
 
 def compile_note(proc) -> str:
@@ -162,13 +180,22 @@ t = time.perf_counter()
 run_ensemble(cfg, out)
 T['run_ensemble (kernels, chunks, netCDF)'] = time.perf_counter() - t
 t = time.perf_counter()
-import xarray as xr
-from nanorotor.plots import plot_run_summary
-T['import xarray + plots (matplotlib)'] = time.perf_counter() - t
+try:  # the figures read the file with h5netcdf
+    from nanorotor.plots import open_results, plot_run_summary, plot_single_trajectory
+    label = 'import plots (matplotlib)'
+except ImportError:  # the trees before: with xarray
+    import xarray as xr
+    from nanorotor.plots import plot_run_summary, plot_single_trajectory
+    open_results = lambda p: xr.open_dataset(p, engine='h5netcdf')
+    label = 'import xarray + plots (matplotlib)'
+T[label] = time.perf_counter() - t
 t = time.perf_counter()
-with xr.open_dataset(out, engine='h5netcdf') as ds:
+with open_results(out) as ds:
     plot_run_summary(ds, out[:-3] + '_energy.png', cfg.environment.temperature)
-T['figure'] = time.perf_counter() - t
+    T['figure 1 (energy)'] = time.perf_counter() - t
+    t = time.perf_counter()
+    plot_single_trajectory(ds, out[:-3] + '_trajectory0.png')
+    T['figure 2 (trajectory 0)'] = time.perf_counter() - t
 for k, v in T.items():
     print(f'  {v:6.3f} s  {k}')
 for name, dt, hit in loads:
@@ -199,8 +226,9 @@ def main() -> None:
         tmp = Path(d)
         out = str(tmp / "r.nc")
         run = [*CLI, "run", "--output", out, "--overwrite", "--quiet"]
-        print("\n| command | median | min-max | runs | load average before each |")
-        print("|---|---|---|---|---|")
+        head = "| command | wall, median | wall, min-max | CPU, median | runs | load before each |"
+        print(f"\n{head}")
+        print("|---|---|---|---|---|---|")
         if not args.skip_warm:
             timed(run, cwd=d)  # warm the numba cache (and the OS's file cache)
             measure("`nanorotor --version`", [*CLI, "--version"], args.repeat, cwd=d)
@@ -208,19 +236,25 @@ def main() -> None:
             measure("`nanorotor info --json`", [*CLI, "info", "--json"], args.repeat, cwd=d)
             measure("`nanorotor run` (defaults, warm cache)", run, args.repeat, cwd=d)
         if args.cold:
-            walls, loads, notes = [], [], []
+            walls, cpus, loads, notes = [], [], [], []
             for _ in range(args.cold_repeat or args.repeat):
                 with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
-                    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+                    env = {  # the first run after an install: no kernels, no unit strings
+                        **os.environ,
+                        "NUMBA_CACHE_DIR": cache,
+                        "NANOROTOR_UNITS_CACHE": str(Path(cache) / "units-cache.json"),
+                    }
                     loads.append(loadavg())
                     cmd = [*CLI, "run", "--output", out, "--overwrite"]
                     wall, proc = timed(cmd, env=env, cwd=d)
                     walls.append(wall)
+                    cpus.append(proc.cpu)
                     notes.append(compile_note(proc))
             print(
                 row(
                     "`nanorotor run` (defaults, empty numba cache)",
                     walls,
+                    cpus,
                     loads,
                     f" compile reported: {', '.join(notes)} |",
                 )

@@ -155,11 +155,9 @@ def run(
         )
     energy_stats = "energy" in (cfg.output.statistics or ())
     if figures and ("energy" in cfg.output.variables or energy_stats):
-        import xarray as xr
+        from .plots import open_results, plot_run_summary, plot_single_trajectory
 
-        from .plots import plot_run_summary, plot_single_trajectory
-
-        with xr.open_dataset(output, engine="h5netcdf") as ds:
+        with open_results(output) as ds:  # numpy arrays by h5netcdf: no xarray to import
             stem = output.with_suffix("")
             made = [plot_run_summary(ds, f"{stem}_energy.png", cfg.environment.temperature)]
             if {"tip_y", "tip_z"} <= set(cfg.output.variables):

@@ -1,46 +1,128 @@
-"""Figures of results files (matplotlib, Agg backend: no display needed)."""
+"""Figures of results files (matplotlib, Agg backend: no display needed).
+
+The figures take an ``xarray.Dataset`` or, cheaper, a results file opened with
+:func:`open_results` (numpy arrays read with h5netcdf: ``nanorotor run`` draws its figures
+without importing xarray and pandas, which take longer than a figure).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
 
-__all__ = ["plot_run_summary", "plot_single_trajectory", "plot_detector_signals"]
+if TYPE_CHECKING:
+    import xarray as xr
+
+__all__ = ["plot_run_summary", "plot_single_trajectory", "plot_detector_signals", "open_results"]
 
 
-def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.0) -> Path:
+class ResultsArrays:
+    """The variables of an open results file as numpy arrays (what the figures read): ``name in
+    arrays``, ``sizes``, and :meth:`full`, :meth:`row` (one trajectory), :meth:`column` (one
+    time) of a variable over (trajectory, time) or over one of them."""
+
+    def __init__(self, f) -> None:
+        self._f = f  # an open h5netcdf.File
+        self.sizes = {k: int(v.size) for k, v in f.dimensions.items()}
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._f.variables
+
+    def _var(self, name: str):
+        v = self._f.variables[name]
+        if v.dimensions not in (("trajectory", "time"), ("trajectory",), ("time",)):
+            raise ValueError(f"{name} has dimensions {v.dimensions}, not (trajectory, time)")
+        return v
+
+    def full(self, name: str) -> np.ndarray:
+        return np.asarray(self._var(name)[...])
+
+    def row(self, name: str, k: int) -> np.ndarray:
+        """Trajectory ``k`` of a variable over (trajectory, time)."""
+        return np.asarray(self._var(name)[k, :])
+
+    def column(self, name: str, j: int) -> np.ndarray:
+        """Time index ``j`` (negative: from the end) of a variable over (trajectory, time)."""
+        v = self._var(name)
+        return np.asarray(v[:, j % v.shape[1]])
+
+
+class _DatasetArrays:
+    """The same for an ``xarray.Dataset`` (lazy: a row or a column reads only that)."""
+
+    def __init__(self, ds) -> None:
+        self._ds = ds
+        self.sizes = dict(ds.sizes)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._ds
+
+    def _var(self, name: str):
+        da = self._ds[name]
+        return da.transpose("trajectory", "time") if da.ndim == 2 else da
+
+    def full(self, name: str) -> np.ndarray:
+        return self._var(name).values
+
+    def row(self, name: str, k: int) -> np.ndarray:
+        return self._var(name).isel(trajectory=k).values
+
+    def column(self, name: str, j: int) -> np.ndarray:
+        return self._var(name).isel(time=j).values
+
+
+@contextmanager
+def open_results(path: str | Path) -> Iterator[ResultsArrays]:
+    """A results file's variables for the figures, read with h5netcdf (no xarray)."""
+    import h5netcdf
+
+    with h5netcdf.File(path, "r") as f:
+        yield ResultsArrays(f)
+
+
+def _arrays(ds) -> ResultsArrays | _DatasetArrays:
+    return ds if isinstance(ds, ResultsArrays) else _DatasetArrays(ds)
+
+
+def plot_run_summary(
+    ds: xr.Dataset | ResultsArrays, path: str | Path, temperature: float = 300.0
+) -> Path:
     """Mean energy vs time and initial/final energy histograms of an ensemble.
 
     From the ``[output]`` reductions when the file has them (``energy_mean``/``energy_std``,
     ``energy_final``): then no per-trajectory series is read, only a column of it for the
-    t = 0 histogram when ``energy`` is also written; else from the ``energy`` series."""
+    t = 0 histogram when ``energy`` is also written; else from the ``energy`` series (mean
+    and standard deviation over trajectories, NaN skipped as xarray's ``mean``/``std`` do)."""
     path = Path(path)
-    t_ms = ds["time"].values * 1e3
+    ds = _arrays(ds)
+    t_ms = ds.full("time") * 1e3
     N = ds.sizes["trajectory"]
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
     if "energy_mean" in ds and "energy_std" in ds:
-        mean = ds["energy_mean"].values
-        sem = ds["energy_std"].values / np.sqrt(N)
+        mean = ds.full("energy_mean")
+        sem = ds.full("energy_std") / np.sqrt(N)
     else:
-        e = ds["energy"]
-        mean = e.mean("trajectory").values
-        sem = e.std("trajectory").values / np.sqrt(N)
+        e = ds.full("energy")
+        mean = np.nanmean(e, axis=0)
+        sem = np.nanstd(e, axis=0) / np.sqrt(N)
     ax0.plot(t_ms, mean, color="C0")
     ax0.fill_between(t_ms, mean - sem, mean + sem, color="C0", alpha=0.3, lw=0)
     ax0.set_xlabel("time (ms)")
     ax0.set_ylabel(r"$\langle\varepsilon\rangle$ (K)")
     ax0.set_title(f"ensemble mean of {N} trajectories")
-    e0 = ds["energy"].isel(time=0).values if "energy" in ds else None
+    e0 = ds.column("energy", 0) if "energy" in ds else None
     if "energy_final" in ds:
-        e1 = ds["energy_final"].values
+        e1 = ds.full("energy_final")
     elif "energy" in ds:
-        e1 = ds["energy"].isel(time=-1).values
+        e1 = ds.column("energy", -1)
     else:
         e1 = None
     shown = [e for e in (e0, e1) if e is not None]
@@ -81,22 +163,23 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
 
 
 def plot_single_trajectory(
-    ds: xr.Dataset, path: str | Path, trajectory: int = 0, window: float = 0.3e-3
+    ds: xr.Dataset | ResultsArrays, path: str | Path, trajectory: int = 0, window: float = 0.3e-3
 ) -> Path:
     """Tip trajectory (Fig. 2 style) over ``window`` s early and late, and energy vs time."""
     path = Path(path)
-    d = ds.isel(trajectory=trajectory)
-    t = d["time"].values
+    ds = _arrays(ds)
+    tip_y, tip_z = ds.row("tip_y", trajectory), ds.row("tip_z", trajectory)
+    t = ds.full("time")
     n = t.size
     w = max(2, min(n // 2, int(round(window / (t[1] - t[0]))) + 1))
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
     for ax, sl, label in ((axes[0], slice(0, w), "start"), (axes[1], slice(n - w, n), "end")):
-        ax.plot(d["tip_y"].values[sl], d["tip_z"].values[sl], lw=0.6)
+        ax.plot(tip_y[sl], tip_z[sl], lw=0.6)
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("Y/2R")
         ax.set_ylabel("Z/2R")
         ax.set_title(f"tip, {label}: {t[sl][0] * 1e3:.2f}-{t[sl][-1] * 1e3:.2f} ms")
-    axes[2].plot(t * 1e3, d["energy"].values)
+    axes[2].plot(t * 1e3, ds.row("energy", trajectory))
     axes[2].set_xlabel("time (ms)")
     axes[2].set_ylabel(r"$\varepsilon$ (K)")
     axes[2].set_title("energy of the four cooled DOF")
