@@ -6,14 +6,16 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
 from ._version import __version__
-from .config import Config, ConfigError, load_config
+
+if TYPE_CHECKING:  # the config module (pydantic, the physics) is imported by the commands
+    from .config import Config
 
 app = typer.Typer(
     add_completion=False,
@@ -61,6 +63,8 @@ OverwriteOption = Annotated[
 
 
 def _load(path: Path | None) -> Config:
+    from .config import ConfigError, load_config
+
     try:
         return load_config(path)
     except ConfigError as exc:
@@ -534,6 +538,7 @@ def sweep(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
 ) -> None:
     """Run a parameter sweep (on a local or remote Dask cluster) into one netCDF file."""
+    from .config import ConfigError
     from .safety import cli_errors, finished_results
     from .sweep import plan_sweep, run_sweep
 
