@@ -6,13 +6,16 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .config import Config, ConfigError, load_config
+from ._version import __version__
+
+if TYPE_CHECKING:  # the config module (pydantic, the physics) is imported by the commands
+    from .config import Config
 
 app = typer.Typer(
     add_completion=False,
@@ -21,6 +24,28 @@ app = typer.Typer(
 )
 err = Console(stderr=True)
 out = Console()
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        print(f"nanorotor {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="print the package version and exit",
+        ),
+    ] = False,
+) -> None:
+    """Rotational dynamics of optically levitated nanodumbbells under feedback cooling."""
+
 
 ConfigArg = Annotated[
     Path | None,
@@ -38,6 +63,8 @@ OverwriteOption = Annotated[
 
 
 def _load(path: Path | None) -> Config:
+    from .config import ConfigError, load_config
+
     try:
         return load_config(path)
     except ConfigError as exc:
@@ -122,6 +149,9 @@ def run(
             )
     wall = time.perf_counter() - t0
     if not quiet:
+        note = prog.compile_note()
+        if note:
+            err.print(note, highlight=False)
         err.print(
             f"wrote {output} ({cfg.run.trajectories} trajectories x "
             f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)",
@@ -129,11 +159,9 @@ def run(
         )
     energy_stats = "energy" in (cfg.output.statistics or ())
     if figures and ("energy" in cfg.output.variables or energy_stats):
-        import xarray as xr
+        from .plots import open_results, plot_run_summary, plot_single_trajectory
 
-        from .plots import plot_run_summary, plot_single_trajectory
-
-        with xr.open_dataset(output, engine="h5netcdf") as ds:
+        with open_results(output) as ds:
             stem = output.with_suffix("")
             made = [plot_run_summary(ds, f"{stem}_energy.png", cfg.environment.temperature)]
             if {"tip_y", "tip_z"} <= set(cfg.output.variables):
@@ -527,6 +555,7 @@ def sweep(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
 ) -> None:
     """Run a parameter sweep (on a local or remote Dask cluster) into one netCDF file."""
+    from .config import ConfigError
     from .safety import cli_errors, finished_results
     from .sweeps import plan_sweep, run_sweep
 

@@ -7,6 +7,8 @@ leaves its inline backend alone. The drawing of each panel is in :mod:`nanorotor
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +18,20 @@ from matplotlib.figure import Figure
 
 from . import plot
 
-__all__ = ["plt", "plot_run_summary", "plot_single_trajectory", "plot_detector_signals"]
+__all__ = [
+    "plt",
+    "open_results",
+    "plot_run_summary",
+    "plot_single_trajectory",
+    "plot_detector_signals",
+]
+
+
+@contextmanager
+def open_results(path: str | Path) -> Iterator[xr.Dataset]:
+    """A results file opened for the figures (lazily: a figure reads only what it draws)."""
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        yield ds
 
 
 class _FileFigures:
