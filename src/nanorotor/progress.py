@@ -123,6 +123,8 @@ class TrajectoryProgress:
             console = Console(stderr=True)
         self.console = console
         self.duration_ms = duration_ms
+        self.quiet = quiet
+        self.label = label
         self.enabled = not quiet and (console.is_terminal or _jupyter_bar(console))
         self.start = time.perf_counter()
         self.first: int | None = None
