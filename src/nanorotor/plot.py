@@ -30,9 +30,9 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 
 if TYPE_CHECKING:  # pragma: no cover
+    import xarray as xr
     from matplotlib.axes import Axes
 
     from .config import Config
@@ -326,11 +326,14 @@ def boltzmann_density(eps: np.ndarray, temperature: float, dof: int) -> np.ndarr
     """Thermal density D(eps) (1/K) of an energy eps (K) that is a sum of ``dof`` quadratic
     terms at ``temperature`` (K): eps^(dof/2 - 1) exp(-eps/T) / (Gamma(dof/2) T^(dof/2)), i.e.
     exp(-eps/T)/T for 2 and eps exp(-eps/T)/T^2 for 4 (the symmetric top's four cooled DOF)."""
-    from scipy import stats
-
     if dof < 1 or not temperature > 0:
         raise ValueError(f"need dof >= 1 and temperature > 0 K, got {dof}, {temperature}")
-    return stats.gamma.pdf(np.asarray(eps, dtype=np.float64), dof / 2, scale=temperature)
+    k = 0.5 * dof
+    x = np.asarray(eps, dtype=np.float64) / temperature
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        d = np.exp((k - 1.0) * np.log(x) - x - math.lgamma(k)) / temperature
+    at_zero = 1.0 / temperature if k == 1.0 else (0.0 if k > 1.0 else np.inf)
+    return np.where(x > 0, d, np.where(x == 0, at_zero, 0.0))
 
 
 def sample_values(ds: xr.Dataset, variable: str, time: int) -> tuple[np.ndarray, float]:

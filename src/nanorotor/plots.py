@@ -10,13 +10,15 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import xarray as xr
 from matplotlib.figure import Figure
 
 from . import plot
+
+if TYPE_CHECKING:  # pragma: no cover
+    import xarray as xr
 
 __all__ = [
     "plt",
@@ -27,11 +29,56 @@ __all__ = [
 ]
 
 
+class _FileVariable:
+    """One variable of an open results file as the figures read it (``dims``, ``attrs``,
+    ``values``, ``isel``), read by h5netcdf only where it is indexed."""
+
+    def __init__(self, name: str, var, sel: dict[str, int]) -> None:
+        self.name, self._var, self._sel = name, var, sel
+        self.dims = tuple(d for d in var.dimensions if d not in sel)
+        self.attrs = dict(var.attrs)
+
+    def isel(self, **sel: int) -> _FileVariable:
+        return _FileVariable(self.name, self._var, {**self._sel, **sel})
+
+    @property
+    def values(self) -> np.ndarray:
+        n = dict(zip(self._var.dimensions, self._var.shape, strict=True))
+        index = tuple(
+            self._sel[d] % n[d] if d in self._sel else slice(None) for d in self._var.dimensions
+        )
+        return np.asarray(self._var[index])
+
+
+class _FileDataset:
+    """An open results file with the part of ``xarray.Dataset``'s interface that the figures
+    use (``attrs``, ``sizes``, ``in``, ``[name]``, ``isel``): ``nanorotor run`` draws its
+    figures without importing xarray and pandas (0.4 s, longer than a figure)."""
+
+    def __init__(self, f, sel: dict[str, int] | None = None) -> None:
+        self._f, self._sel = f, dict(sel or {})
+        self.attrs = dict(f.attrs)
+        self.sizes = {k: int(v.size) for k, v in f.dimensions.items() if k not in self._sel}
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._f.variables
+
+    def __getitem__(self, name: str) -> _FileVariable:
+        var = self._f.variables[name]
+        return _FileVariable(name, var, {d: i for d, i in self._sel.items() if d in var.dimensions})
+
+    def isel(self, **sel: int) -> _FileDataset:
+        return _FileDataset(self._f, {**self._sel, **sel})
+
+
 @contextmanager
-def open_results(path: str | Path) -> Iterator[xr.Dataset]:
-    """A results file opened for the figures (lazily: a figure reads only what it draws)."""
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        yield ds
+def open_results(path: str | Path) -> Iterator[_FileDataset]:
+    """A results file opened for the figures with h5netcdf (a figure reads only what it draws;
+    every figure function takes this or an ``xarray.Dataset``)."""
+    import h5netcdf
+
+    with h5netcdf.File(path, "r") as f:
+        yield _FileDataset(f)
 
 
 class _FileFigures:
