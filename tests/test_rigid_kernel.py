@@ -402,8 +402,8 @@ def _tilted_state(rotor, tilt, axis, rates):
 def test_rate_rule_meets_the_gate_for_a_fast_spinning_body():
     """The issue's spinning body (moments 1.0, 0.8, 0.3 e-31, linear light, 0.44 rad from
     equilibrium, body rates (8e5, -6e5, 1e6) rad/s): today's libration rule (max_rate=0) errs
-    by 1.7e-4 in R over 0.5 ms; the default (rate bound from the state) is within 1e-6 of
-    DOP853, and so is the exact drift at its own default."""
+    by 1.7e-4 in R over 0.5 ms; the rate rule (max_rate=None: the bound from the state) is
+    within 1e-6 of DOP853, and so is the exact drift with its own rate step."""
     rotor = rg.RigidRotor(**{**EXAMPLE, "ellipticity": 0.0})
     q0, pi0 = _tilted_state(rotor, 0.44, [1.0, 2.0, 3.0], [8e5, -6e5, 1e6])
     times = np.linspace(0.0, 5e-4, 26)
@@ -412,21 +412,23 @@ def test_rate_rule_meets_the_gate_for_a_fast_spinning_body():
     assert _errors(rotor, before, ref)[1] > 1e-5
     for kinetic in (None, EXACT):
         de, dR = _errors(
-            rotor, integrate_rigid_fast(rotor, None, q0, pi0, times, kinetic=kinetic), ref
+            rotor,
+            integrate_rigid_fast(rotor, None, q0, pi0, times, kinetic=kinetic, max_rate=None),
+            ref,
         )
         assert de < 1e-6 and dR < 1e-6, (kinetic, de, dR)
 
 
 def test_rate_rule_meets_the_gate_for_hot_and_tilted_states(example):
     """A 3000 K state (10x thermal) with feedback, and the example tilted 0.2 rad at rest:
-    within 1e-6 of DOP853 in eps and R over 0.5 ms at the default step (today's rule: 1.9e-6
-    for the tilted state)."""
+    within 1e-6 of DOP853 in eps and R over 0.5 ms with the rate rule (max_rate=None: the
+    bound from the state; the libration rule alone: 1.9e-6 for the tilted state)."""
     fb = rg.RigidFeedback("xi+eta+zeta", 1e8)
     q0, pi0 = rg.thermal_states(example, [1], 5, 3000.0)
     times = np.linspace(0.0, 5e-4, 26)
     de, dR = _errors(
         example,
-        integrate_rigid_fast(example, fb, q0, pi0, times, temperature=3000.0),
+        integrate_rigid_fast(example, fb, q0, pi0, times, temperature=3000.0, max_rate=None),
         integrate_rigid(example, q0, pi0, times, fb),
     )
     assert de < 1e-6 and dR < 1e-6, (de, dR)
@@ -436,7 +438,9 @@ def test_rate_rule_meets_the_gate_for_hot_and_tilted_states(example):
         _errors(example, integrate_rigid_fast(example, None, q0, pi0, times, max_rate=0.0), ref)[1]
         > 1e-6
     )
-    de, dR = _errors(example, integrate_rigid_fast(example, None, q0, pi0, times), ref)
+    de, dR = _errors(
+        example, integrate_rigid_fast(example, None, q0, pi0, times, max_rate=None), ref
+    )
     assert de < 1e-6 and dR < 1e-6, (de, dR)
 
 

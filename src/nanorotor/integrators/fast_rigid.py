@@ -375,16 +375,18 @@ def integrate_rigid_fast(
     noise: RigidNoise | None = None,
     integrator: Composition | str | None = None,
     kinetic: str | None = None,
-    max_rate: float | None = None,
+    max_rate: float | None = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(q, pi) samples, (N, S, 4) and (N, S, 3), at equally spaced ``times`` (s; times[0] is the
     time of the initial states q0 (N, 4), pi0 (N, 3) kg m^2/s, body frame).
 
-    ``max_rate`` (rad/s): the ensemble's rotation-rate bound of the step rule (rigid_step);
-    default: :func:`rigid_rate_bound` of the given states (their largest eps, the noise and the
-    run's duration). The step then depends on the states, so to run an ensemble in chunks or to
-    continue a run bitwise, pass the whole ensemble's value (nanorotor.ensemble does). A
-    RuntimeWarning says when the samples rotate faster than the bound (heating beyond it).
+    ``max_rate`` (rad/s): the ensemble's rotation-rate bound of the rate rule (rigid_step);
+    0 (the default, as a config's default ``run.step_rule``): the libration rule alone; None:
+    :func:`rigid_rate_bound` of the given states (their largest eps, the noise and the run's
+    duration), the rule of ``run.step_rule = "any-state"``. The step then depends on the states,
+    so to run an ensemble in chunks or to continue a run bitwise, pass the whole ensemble's
+    value (nanorotor.ensemble does). A RuntimeWarning says when the samples rotate faster than
+    the bound (heating beyond it).
 
     ``steps_per_period``: overrides the step rule (per period of the fastest libration);
     ``temperature`` (K): sets the feedback depth of the step rule (the run's temperature);
