@@ -1,3 +1,5 @@
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 
@@ -13,3 +15,22 @@ def paper_system() -> System:
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@contextmanager
+def local_dask_cluster(n_workers: int):
+    """(cluster, client): a local Dask cluster of ``n_workers`` single-thread processes on the
+    loopback address, without a dashboard, closed after use."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield cluster, client

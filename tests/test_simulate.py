@@ -14,6 +14,7 @@ import nanorotor
 from nanorotor.config import ConfigError
 from nanorotor.ensemble import run_ensemble
 from nanorotor.sweeps import SweepError, run_sweep
+from tests.conftest import local_dask_cluster
 
 pytestmark = pytest.mark.filterwarnings("ignore:Port 8787 is already in use")
 
@@ -153,18 +154,7 @@ SPEC = {"trap.ellipticity": [0.0, 0.3], "feedback.strength": ["1e8 s/m^2", "1e9 
 
 @pytest.fixture(scope="module")
 def client():
-    from distributed import Client, LocalCluster
-
-    with (
-        LocalCluster(
-            n_workers=1,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as c,
-        Client(c) as cl,
-    ):
+    with local_dask_cluster(1) as (_, cl):
         yield cl
 
 

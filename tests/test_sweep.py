@@ -19,6 +19,7 @@ from nanorotor.cli import app as nanorotor_app
 from nanorotor.config import parse_config
 from nanorotor.ensemble import chunk_result
 from nanorotor.sweeps import SweepError, plan_sweep, run_sweep
+from tests.conftest import local_dask_cluster
 
 # the scheduler's HTTP server falls back to a free port when 8787 is taken
 pytestmark = pytest.mark.filterwarnings("ignore:Port 8787 is already in use")
@@ -63,19 +64,8 @@ def _text(result) -> str:
 
 @pytest.fixture(scope="module")
 def cluster():
-    from distributed import Client, LocalCluster
-
-    with (
-        LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        ) as c,
-        Client(c) as client,
-    ):
-        yield c, client
+    with local_dask_cluster(2) as both:
+        yield both
 
 
 @pytest.fixture(scope="module")

@@ -432,19 +432,16 @@ class InitialConfig(_Section):
             return self.unit_quaternion(), self.body_rates()
         import numpy as np
 
-        from .models.rigid import quaternion_from_matrix
+        from .models.rigid import quaternion_multiply
 
         a, b, g, a_dot, b_dot, w3 = self.euler()
 
-        def rz(t):
-            return np.array(
-                [[math.cos(t), -math.sin(t), 0.0], [math.sin(t), math.cos(t), 0.0], [0, 0, 1.0]]
-            )
+        def about(axis: int, angle: float) -> np.ndarray:  # rotation by angle about body axis
+            q = np.zeros(4)
+            q[0], q[1 + axis] = math.cos(0.5 * angle), math.sin(0.5 * angle)
+            return q
 
-        ry = np.array(
-            [[math.cos(b), 0.0, math.sin(b)], [0.0, 1.0, 0.0], [-math.sin(b), 0.0, math.cos(b)]]
-        )
-        q = quaternion_from_matrix(rz(a) @ ry @ rz(g))
+        q = quaternion_multiply(quaternion_multiply(about(2, a), about(1, b)), about(2, g))
         w1 = b_dot * math.sin(g) - a_dot * math.sin(b) * math.cos(g)
         w2 = b_dot * math.cos(g) + a_dot * math.sin(b) * math.sin(g)
         return tuple(float(c) for c in q), (w1, w2, w3)
