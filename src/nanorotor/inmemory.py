@@ -87,7 +87,7 @@ class MemoryFile:
         shape = tuple(self.dimensions[d] for d in dimensions)
         if data is not None:
             arr = np.asarray(data)
-            if arr.dtype != object and dtype is not None and "dtype" not in _storage:
+            if arr.dtype != object and dtype is not None:  # (strings stay Python objects)
                 arr = arr.astype(dtype, copy=False)
             array = np.array(arr, copy=True).reshape(shape)
         else:
