@@ -57,6 +57,7 @@ def test_every_row_is_missing_from_exactly_one_engine():
         ({"run": {"engine": "general"}}, "general"),
         ({"run": {"engine": "symmetric"}}, "symmetric"),
         ({"feedback": {"signal": "py", "strength": 1e8, "delay": "1 us"}}, "symmetric"),
+        ({"particle": ELLIPSOID, "feedback": {"signal": "py", "delay": "1 us"}}, "general"),
         ({"run": {"step_rule": "any-state"}}, "general"),
     ],
 )
@@ -80,8 +81,12 @@ def test_the_default_engine_stays_out_of_the_resolved_config():
             ["run.engine = 'symmetric'", "not a symmetric top"],
         ),
         (
-            {"run": {"engine": "general"}, "feedback": {"detection_noise": "1e3 1/s^2/Hz"}},
-            ["run.engine = 'general'", "feedback.detection_noise"],
+            {
+                "run": {"engine": "general"},
+                "trap": {"angular_frequency": 2e6},
+                "noise": {"shot_noise": True},
+            },
+            ["run.engine = 'general'", "trap.angular_frequency with noise.shot_noise"],
         ),
         (
             {"run": {"engine": "general", "method": "reference"}, "noise": {"shot_noise": True}},
@@ -111,6 +116,51 @@ def test_a_symmetric_top_on_the_general_engine_follows_its_fast_path(extra, sign
     assert np.max(np.abs(b["energy"].values - e) / e) < 1e-8
     for v in ("p_y", "p_z", "tip_z"):
         assert np.max(np.abs(b[v].values - a[v].values)) < 1e-8, v
+
+
+LAB = {
+    "delay": {"feedback.delay": "1.57 us", "feedback.strength": "1e8 s/m^2"},
+    "detection noise": {"feedback.detection_noise": "1e3 1/s^2/Hz"},
+    "delay and detection noise": {
+        "feedback.delay": "1.57 us",
+        "feedback.strength": "1e8 s/m^2",
+        "feedback.detection_noise": "1e3 1/s^2/Hz",
+    },
+    "unclipped": {"feedback.clip_modulation": False, "feedback.strength": "3e10 s/m^2"},
+}
+
+
+@pytest.mark.parametrize("lab", list(LAB.values()), ids=list(LAB))
+def test_the_lab_loop_is_the_same_on_both_engines(lab):
+    """Delay, detection noise and unclipped modulation on a symmetric top: the general engine
+    against the symmetric one, the same (hot) state and the same step (sampled every 1 us so
+    that both engines' step rules give one dt at 40 steps per period), energy and p_y, p_z,
+    tip_z within 1e-8 over 0.1 ms. Detection noise: both kernels draw it from the trajectory's
+    stream at each step start, so the noisy runs agree too. (The strong unclipped case drives m
+    below 0; the delayed loop heats, the 1e8 s/m^2 keeps it below the chaotic tumbling where
+    the engines' roundings would part. A finite max_modulation is left out: the symmetric
+    kernel clips the kick's mean modulation there, the general one switches exactly, and they
+    differ by the former's error, 2 % in eps at 3e10 s/m^2.)"""
+    from nanorotor.api import resolve_config
+    from nanorotor.integrators.fast_rigid import rigid_step
+    from nanorotor.integrators.step_rule import choose_step
+
+    over = {**lab, "run.steps_per_period": 40, "output.sample_interval": "1 us"}
+    over["run.duration"] = "100 us"
+    sym = resolve_config(BASE, {**over, "run.engine": "symmetric"}).system()
+    gen = resolve_config(BASE, {**over, "run.engine": "general"}).system()
+    dt_sym = choose_step(sym.omega, 1e-6, 40)
+    assert rigid_step(gen.rotor, gen.feedback, 1e-6, steps_per_period=40) == dt_sym
+    a = nanorotor.simulate(BASE, {**over, "run.engine": "symmetric"}, progress=False)
+    b = nanorotor.simulate(BASE, {**over, "run.engine": "general"}, progress=False)
+    e = a["energy"].values
+    assert np.max(np.abs(b["energy"].values - e) / e) < 1e-8
+    for v in ("p_y", "p_z", "tip_z"):
+        assert np.max(np.abs(b[v].values - a[v].values)) < 1e-8, v
+    off = {"feedback.delay": 0.0, "feedback.detection_noise": 0.0, "feedback.clip_modulation": True}
+    without = {**over, **{k: v for k, v in off.items() if k in lab}, "run.engine": "general"}
+    c = nanorotor.simulate(BASE, without, progress=False)
+    assert np.max(np.abs(c["energy"].values - e) / e) > 1e-3  # the feature acts
 
 
 def test_the_general_system_of_a_symmetric_top_has_its_physics():

@@ -239,10 +239,11 @@ BAD = [
     (
         {
             "particle": {"shape": "dumbbell"},
-            "feedback": {"signal": "py", "delay": "1 us"},
+            "trap": {"angular_frequency": 2e6},
+            "noise": {"shot_noise": True},
             "output": {"variables": ["quaternion"]},
         },
-        ["feedback.delay", "quaternion", "no engine has both"],
+        ["trap.angular_frequency with noise.shot_noise", "quaternion", "no engine has both"],
     ),
     (
         {
@@ -299,10 +300,6 @@ BAD = [
     (
         {"particle": TABLE_BODY, "environment": {"pressure": "1e-3 Torr"}},
         ["no gas model", "environment.rotational_damping"],
-    ),
-    (
-        {"particle": TABLE_BODY, "feedback": {"signal": "py", "delay": "1 us"}},
-        ["feedback.delay", "not yet in the general engine"],
     ),
 ]
 

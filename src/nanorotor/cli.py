@@ -357,6 +357,7 @@ def _rigid_quantities(cfg: Config, s) -> dict[str, Quantity]:
             temperature=s.temperature,
             max_rate=max_rate,
             kinetic=rigid_kinetic(cfg),
+            integrator=cfg.run.integrator,
         )
         if max_rate is not None:
             q["rotation-rate bound of the step rule (ensemble)"] = (max_rate, "rad/s")

@@ -125,27 +125,6 @@ FEATURES: tuple[Feature, ...] = (
         lambda c: c.feedback.detector != "ideal",
     ),
     Feature(
-        "feedback.delay > 0",
-        True,
-        False,
-        _NOT_YET + " (no signal history)",
-        lambda c: c.feedback.delay > 0,
-    ),
-    Feature(
-        "feedback.detection_noise > 0",
-        True,
-        False,
-        _NOT_YET,
-        lambda c: c.feedback.detection_noise > 0,
-    ),
-    Feature(
-        "feedback.clip_modulation = false",
-        True,
-        False,
-        _NOT_YET,
-        lambda c: not c.feedback.clip_modulation,
-    ),
-    Feature(
         "output p45 / px (detector traces)",
         True,
         False,

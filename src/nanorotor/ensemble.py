@@ -161,6 +161,7 @@ def integrate_rigid_states(
     q0, pi0 = states
     idx = np.arange(len(q0)) if indices is None else np.atleast_1d(indices)
     noisy = system.environment.active
+    detected = system.feedback.active and system.feedback.detection_noise > 0
     if config.run.method == "reference":  # noiseless (the config refuses noise here)
         from .integrators.reference_rigid import integrate_rigid
 
@@ -168,7 +169,7 @@ def integrate_rigid_states(
     from .integrators.fast_rigid import integrate_rigid_fast
     from .streams import noise_rng_states
 
-    rng = noise_rng_states(config.run.seed, idx) if noisy else None
+    rng = noise_rng_states(config.run.seed, idx) if noisy or detected else None
     return integrate_rigid_fast(
         system.rotor,
         system.feedback,

@@ -19,7 +19,7 @@ import numpy as np
 
 from .signals import SIGNALS, DetectorSignal, MeasuredSignal, Signal, parse_signal
 
-__all__ = ["Feedback", "modulation"]
+__all__ = ["Feedback", "FeedbackLaw", "modulation"]
 
 
 def modulation(qqdot: np.ndarray | float, strength: float, length: float) -> np.ndarray:
@@ -27,8 +27,82 @@ def modulation(qqdot: np.ndarray | float, strength: float, length: float) -> np.
     return 1.0 + strength * length**2 * np.asarray(qqdot)
 
 
+class FeedbackLaw:
+    """What every body's feedback shares (mixed into :class:`Feedback` and
+    ``nanorotor.models.rigid.RigidFeedback``): the piecewise-constant chi(t) of ``strength`` and
+    ``schedule``, the modulation bounds (``max_modulation``, ``clip_modulation``), and the lab's
+    detection noise (``detection_noise``, one-sided PSD in s^-2/Hz on the measured q q') and
+    ``delay`` (s). The subclass says whether its signal has terms (``has_terms``)."""
+
+    signal: str
+    strength: float
+    schedule: tuple[tuple[float, float], ...]
+    max_modulation: float | None
+    detection_noise: float
+    delay: float
+    clip_modulation: bool
+
+    @property
+    def has_terms(self) -> bool:  # pragma: no cover - every subclass says
+        raise NotImplementedError
+
+    def _check_law(self) -> None:
+        """The checks of the shared fields (ValueError naming the field and value)."""
+        if not (math.isfinite(self.strength) and self.strength >= 0):
+            raise ValueError(f"feedback strength must be >= 0 (s/m^2), got {self.strength!r}")
+        times = [t for t, _ in self.schedule]
+        if any(not (math.isfinite(t) and t >= 0) for t in times):
+            raise ValueError(f"feedback schedule times must be >= 0 (s), got {times!r}")
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"feedback schedule times must increase strictly, got {times!r}")
+        for _, s in self.schedule:
+            if not (math.isfinite(s) and s >= 0):
+                raise ValueError(f"feedback schedule strengths must be >= 0, got {s!r}")
+        if self.max_modulation is not None and not (
+            math.isfinite(self.max_modulation) and self.max_modulation >= 0
+        ):
+            raise ValueError(f"feedback max_modulation must be >= 0, got {self.max_modulation!r}")
+        for name in ("detection_noise", "delay"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"feedback {name} must be >= 0 and finite, got {v!r}")
+
+    @property
+    def active(self) -> bool:
+        """Whether any feedback is applied at any time."""
+        return self.has_terms and (self.strength > 0 or any(s > 0 for _, s in self.schedule))
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        """Times (s) at which chi changes."""
+        return tuple(t for t, _ in self.schedule)
+
+    def strength_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, values) arrays of the piecewise-constant chi(t) (s, s/m^2), times[0] = 0
+        (for kernels); values 0 without a signal."""
+        times = np.array([0.0] + [t for t, _ in self.schedule], dtype=float)
+        values = np.array([self.strength] + [s for _, s in self.schedule], dtype=float)
+        if not self.has_terms:
+            values[:] = 0.0
+        return times, values
+
+    def strength_at(self, t: float | np.ndarray) -> np.ndarray:
+        """chi(t) (s/m^2), right-continuous: chi jumps *at* each schedule time."""
+        times = np.array([0.0] + [t_ for t_, _ in self.schedule])
+        values = np.array([self.strength] + [s for _, s in self.schedule])
+        idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right") - 1
+        return values[np.clip(idx, 0, len(values) - 1)]
+
+    def clip_bounds(self) -> tuple[float, float]:
+        """(m_min, m_max) of the clipped modulation (m_min = -inf when not clipped at 0)."""
+        floor = 0.0 if self.clip_modulation else -math.inf
+        if self.max_modulation is None:
+            return floor, math.inf
+        return max(floor, 1.0 - self.max_modulation), 1.0 + self.max_modulation
+
+
 @dataclass(frozen=True)
-class Feedback:
+class Feedback(FeedbackLaw):
     """A feedback signal and a piecewise-constant strength chi(t) (s/m^2).
 
     ``strength`` holds from t = 0; each ``(time, strength)`` pair of ``schedule`` sets chi from
@@ -51,13 +125,6 @@ class Feedback:
     #: False: m = 1 + chi R^2 q q' may go below 0 (an inverted potential; not a real laser)
     clip_modulation: bool = True
 
-    def clip_bounds(self) -> tuple[float, float]:
-        """(m_min, m_max) of the clipped modulation (m_min = -inf when not clipped at 0)."""
-        floor = 0.0 if self.clip_modulation else -math.inf
-        if self.max_modulation is None:
-            return floor, math.inf
-        return max(floor, 1.0 - self.max_modulation), 1.0 + self.max_modulation
-
     def __post_init__(self) -> None:
         allowed = {"ideal": None, "pbs45": "py", "split": "pz"}
         if self.detector not in allowed:
@@ -70,28 +137,16 @@ class Feedback:
                 f"feedback detector {self.detector!r} measures {need}; "
                 f"use signal = {need!r} (got {self.signal!r})"
             )
-        for name in ("detection_noise", "delay"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"feedback {name} must be >= 0 and finite, got {v!r}")
-        if self.max_modulation is not None and not (
-            math.isfinite(self.max_modulation) and self.max_modulation >= 0
-        ):
-            raise ValueError(f"feedback max_modulation must be >= 0, got {self.max_modulation!r}")
         if self.signal not in SIGNALS:
             raise ValueError(
                 f"feedback signal must be one of {', '.join(SIGNALS)}; got {self.signal!r}"
             )
-        if not (math.isfinite(self.strength) and self.strength >= 0):
-            raise ValueError(f"feedback strength must be >= 0, got {self.strength!r}")
-        times = [t for t, _ in self.schedule]
-        if any(t < 0 or not math.isfinite(t) for t in times):
-            raise ValueError(f"feedback schedule times must be >= 0, got {times!r}")
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-            raise ValueError(f"feedback schedule times must increase strictly, got {times!r}")
-        for _, s in self.schedule:
-            if not (math.isfinite(s) and s >= 0):
-                raise ValueError(f"feedback schedule strengths must be >= 0, got {s!r}")
+        self._check_law()
+
+    @property
+    def has_terms(self) -> bool:
+        """Whether the signal has any term (not ``"none"``)."""
+        return self.signal != "none"
 
     @property
     def measured(self) -> MeasuredSignal:
@@ -108,28 +163,3 @@ class Feedback:
     def product(self, n: np.ndarray, ndot: np.ndarray) -> np.ndarray:
         """The measured q q' (1/s) of this feedback: ideal signal or calibrated detector."""
         return self.measured.product(n, ndot)
-
-    @property
-    def active(self) -> bool:
-        """Whether any feedback is applied at any time."""
-        return self.signal != "none" and (self.strength > 0 or any(s > 0 for _, s in self.schedule))
-
-    @property
-    def breakpoints(self) -> tuple[float, ...]:
-        """Times (s) at which chi changes."""
-        return tuple(t for t, _ in self.schedule)
-
-    def strength_at(self, t: float | np.ndarray) -> np.ndarray:
-        """chi(t) (s/m^2), right-continuous: chi jumps *at* each schedule time."""
-        times = np.array([0.0] + [t_ for t_, _ in self.schedule])
-        values = np.array([self.strength] + [s for _, s in self.schedule])
-        idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right") - 1
-        return values[np.clip(idx, 0, len(values) - 1)]
-
-    def strength_table(self) -> tuple[np.ndarray, np.ndarray]:
-        """(times, values) arrays of the piecewise-constant chi(t), times[0] = 0 (for kernels)."""
-        times = np.array([0.0] + [t for t, _ in self.schedule], dtype=float)
-        values = np.array([self.strength] + [s for _, s in self.schedule], dtype=float)
-        if self.signal == "none":
-            values[:] = 0.0
-        return times, values

@@ -13,8 +13,8 @@ RATE_STEP rad of rotation per step at the ensemble's rotation-rate bound
 named kinetic splittings are :data:`KINETIC_SPLITTINGS` and :data:`BALANCED`, the default
 (:func:`drift_plan`; measured in docs/integrator.md). As in the symmetric top's kernel, chi(t) is
 evaluated at the start of each step (a breakpoint within 1e-6 dt after a step start counts as at
-it). Not supported here (the symmetric top has them): detection noise, feedback delay, detector
-signals.
+it). The lab's loop -- detection noise, feedback delay, the unclipped modulation -- as in the
+symmetric top's kernel (.rigid_kernel, docs/rigid_body.md); not yet here: detector signals.
 """
 
 from __future__ import annotations
@@ -269,9 +269,11 @@ def rigid_step(
     temperature: float = 300.0,
     max_rate: float | None = None,
     kinetic: str | None = None,
+    integrator: Composition | str | None = None,
 ) -> tuple[float, int]:
     """(dt, steps_per_sample) for samples ``interval`` apart: steps per period of the fastest
-    libration from the feedback depth (step_rule.steps_per_period_for), raised where the
+    libration from the feedback depth (step_rule.steps_per_period_for), at least enough that a
+    feedback delay spans the history the composition (``integrator``) interpolates, raised where the
     ensemble's rotation-rate bound ``max_rate`` (rad/s, :func:`rigid_rate_bound`) asks for more
     (step_rule.rate_limited_steps, at RATE_STEP_EXACT for ``kinetic="exact"``, else
     RATE_STEP_SPLIT); ``steps_per_period``, when given, overrides both."""
@@ -283,6 +285,9 @@ def rigid_step(
     if steps_per_period:
         return choose_step(float(w), interval, steps_per_period)
     spp = steps_per_period_for(rigid_feedback_depth(rotor, feedback, temperature))
+    if feedback is not None and feedback.active and feedback.delay > 0:
+        need = composition(integrator).min_delay_steps() * (2.0 * math.pi / w) / feedback.delay
+        spp = max(spp, math.ceil(need * (1.0 + 1e-9)))
     rate_step = RATE_STEP_EXACT if kinetic == EXACT else RATE_STEP_SPLIT
     spp = rate_limited_steps(spp, float(w), max_rate, rate_step)
     return choose_step(float(w), interval, spp)
@@ -318,6 +323,17 @@ def rigid_kernel_parameters(
     exact = 0 if kinetic != EXACT else (2 if frame is not None else 1)
     nz = noise if noise is not None else RigidNoise()
     kT = sc.k * nz.gas_temperature
+    lab = fb.active
+    psd = fb.detection_noise if lab else 0.0
+    det_sigma = math.sqrt(psd / (2.0 * dt)) if psd > 0 else 0.0
+    delay_steps = fb.delay / dt if lab else 0.0
+    if delay_steps > 0 and delay_steps < method.min_delay_steps():
+        need = method.min_delay_steps()
+        raise ValueError(
+            f"feedback delay {fb.delay:.3g} s is shorter than {need:.2f} integration steps "
+            f"({need * dt:.3g} s), the least the delayed-signal interpolation supports; "
+            "use 0 or a longer delay"
+        )
 
     def ou(h):
         if not nz.gas:
@@ -351,13 +367,15 @@ def rigid_kernel_parameters(
         exact_perm=np.array(frame[:3] if frame else (0, 1, 2), dtype=np.int64),
         exact_sgn=float(frame[3]) if frame else 1.0,
         exact_cs=frame[4] if frame else np.zeros(26),
-        m_lo=float(max(0.0, m_lo)),
+        m_lo=float(m_lo),
         m_hi=float(m_hi),
         noise=int(nz.active),
         ou=ou(dt),
         ou_half=ou(0.5 * dt),
         shot=rigid_shot_parameters(dt, rotor, nz.wavelength),
         shot_half=rigid_shot_parameters(0.5 * dt, rotor, nz.wavelength),
+        det_sigma=det_sigma,
+        delay=delay_steps,
     )
 
 
@@ -429,6 +447,7 @@ def integrate_rigid_fast(
         temperature=temperature,
         max_rate=max_rate,
         kinetic=kinetic,
+        integrator=integrator,
     )
     params = rigid_kernel_parameters(
         rotor,
@@ -441,7 +460,7 @@ def integrate_rigid_fast(
         noise=noise,
         kinetic=kinetic,
     )
-    if params.noise:
+    if params.noise or params.det_sigma > 0:
         if rng_state is None or rng_state.shape != (N, 4) or rng_state.dtype != np.uint64:
             raise ValueError("noise needs rng_state, an (N, 4) uint64 array")
     else:
@@ -452,7 +471,10 @@ def integrate_rigid_fast(
         return out_q, out_pi
     if workers:
         numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
-    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, params)
+    # compile-time gates (None prunes a feature's code before numba types the kernel)
+    noisy = True if params.noise else None
+    lab = True if (params.det_sigma > 0 or params.delay > 0) else None
+    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, params, noisy, lab)
     if not math.isfinite(float(np.sum(out_pi))):
         raise RuntimeError("rigid fast integration produced non-finite values")
     if steps_per_period is None and max_rate:  # 0: the rate rule switched off

@@ -56,7 +56,6 @@ def make_rhs(
     values_list = [float(v) for v in values]
     R2 = rotor.feedback_length**2
     m_lo, m_hi = fb.clip_bounds()
-    m_lo = max(0.0, m_lo)
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         w, x, yq, z, p1, p2, p3 = y.tolist()

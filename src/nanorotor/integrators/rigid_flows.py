@@ -132,10 +132,13 @@ def _kick_forward(s0, kappa, dt, lo, hi):
         if t_left <= 0.0:
             break
         if region == 1:
-            if kappa > 0.0 and math.isfinite(hi):
+            if s > 0.0 and kappa > 0.0 and math.isfinite(hi):
                 t_sw = math.log(hi / s) / kappa
                 nxt = 2
-            elif kappa < 0.0 and lo > 0.0:
+            elif s > 0.0 and kappa < 0.0 and lo > 0.0:
+                t_sw = math.log(lo / s) / kappa
+                nxt = 0
+            elif s < 0.0 and kappa > 0.0 and math.isfinite(lo):  # unclipped: s < 0 grows to lo
                 t_sw = math.log(lo / s) / kappa
                 nxt = 0
             else:

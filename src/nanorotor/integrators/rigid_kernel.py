@@ -86,6 +86,8 @@ class RigidKernelParameters(NamedTuple):
     ou_half: np.ndarray  #: the same over dt / 2
     shot: np.ndarray  #: (sqrt(2 K dt), E0 cos th, E0 sin th), K = hbar k^3 / (24 pi eps0)
     shot_half: np.ndarray  #: the same over dt / 2
+    det_sigma: float  #: standard deviation of the detection noise on q q' per step (1/s)
+    delay: float  #: feedback delay in steps (0: none)
 
 
 # --------------------------------------------------------------------------------------------
@@ -273,14 +275,17 @@ def _feedback_vector(u0, u1, u2, v0, v1, v2, r0, r1, r2, e1, e2, wt, inv_i):
 
 
 @njit(cache=True, fastmath=_FMV, inline="always")
-def _feedback_kick(u, v, r, tx, ty, tz, ax, ay, az, e1, e2, wt, inv_i, chir2, tk, m_lo, m_hi, bnd):
+def _feedback_kick(
+    u, v, r, tx, ty, tz, ax, ay, az, e1, e2, wt, inv_i, chir2, tk, m_lo, m_hi, bnd, shift
+):
     """The series kick of one lane with feedback: (F, need, s0, kappa), pi -> pi + tau_b F
     (F = tk s0 (1 + x/2 + ...), x = kappa tk, clipped where s0 is outside the bounds); need:
-    the lane is redone by kick_exact (|x| >= 1e-2, or a bound is touched when bnd)."""
+    the lane is redone by kick_exact (|x| >= 1e-2, or a bound is touched when bnd). ``shift``:
+    chi R_f^2 times the step's detection noise on the measured q q' (0 without)."""
     cx, cy, cz = _feedback_vector(
         u[0], u[1], u[2], v[0], v[1], v[2], r[0], r[1], r[2], e1, e2, wt, inv_i
     )
-    s0 = 1.0 + chir2 * (cx * ax + cy * ay + cz * az)
+    s0 = 1.0 + chir2 * (cx * ax + cy * ay + cz * az) + shift
     kp = chir2 * (cx * tx + cy * ty + cz * tz)
     xx = kp * tk
     e = 1.0 + xx * (0.5 + xx * (1.0 / 6.0 + xx * (1.0 / 24.0 + xx * (1.0 / 120.0 + xx / 720.0))))
@@ -401,10 +406,22 @@ def _noise_block(S, st, spare, has, use_gas, use_shot, ou, shot, al):
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
-def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
+def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
     """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
     initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
-    p: :class:`RigidKernelParameters`."""
+    p: :class:`RigidKernelParameters`.
+
+    Lab feedback, as in the symmetric top's kernel (.kernel): p.det_sigma > 0 adds white noise
+    of standard deviation det_sigma (1/s) to the measured q q' = c0 . pi once per step (held
+    over the step); p.delay > 0 (in steps, >= the composition's min_delay_steps) makes every
+    kick use the measured signal of that long ago, interpolated (4-point Lagrange) from the
+    step-start history, so the modulation is constant during each kick (pi += m tau_b tk);
+    before the first delayed sample exists the laser is unmodulated.
+
+    noisy, lab: compile-time gates, None or True, as .kernel's: None removes the code of the
+    gas/shot noise (noisy) or of the detection noise and delay (lab) before numba types the
+    kernel, so each feature set compiles only what it uses; the arithmetic of every path is
+    unchanged."""
     # parameters as tuples of scalars (loop invariants: no reloads inside the lane loops)
     inv_i = (p.inv_i[0], p.inv_i[1], p.inv_i[2])
     aa = p.alpha
@@ -448,14 +465,24 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
     shot_half = p.shot_half
     use_gas = ou[0] < 1.0 or ou[1] < 1.0 or ou[2] < 1.0
     use_shot = shot[0] > 0.0
+    det_sigma = p.det_sigma
+    delay = p.delay
+    use_det = det_sigma > 0.0
+    use_delay = delay > 0.0
     bounded = m_lo > 0.0 or m_hi < math.inf
     N = q0.shape[0]
     W = _LANES
     nblk = (N + W - 1) // W
     ns = b.shape[0]
     nchi = chi_times.shape[0]
-    sync = noise != 0
+    sync = noise != 0 or use_det or use_delay  # state needed at every step start
     fsal = a[0] == 0.0 and a[ns] == 0.0
+    nhist = int(delay) + 8 if use_delay else 1
+    koff = np.empty(ns)  # time offsets (in steps) of the kicks within a step
+    acc = 0.0
+    for c in range(ns):
+        acc += a[c]
+        koff[c] = acc
     for blk in prange(nblk):
         i0 = blk * W
         m = min(W, N - i0)
@@ -494,6 +521,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
         st = np.empty((W, 4), dtype=np.uint64)
         spare = np.zeros(W)
         has = np.zeros(W, dtype=np.bool_)
+        eta = np.zeros(W)  # detection noise of the current step (1/s)
+        hist = np.zeros((nhist, W))  # measured q q' at step starts (delay)
         for l in range(W):
             i = i0 + l if l < m else i0
             qw[l] = q0[i, 0]
@@ -528,8 +557,19 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                 merge = fsal and not last
                 if merge and j + 1 < nchi:
                     merge = chi_times[j + 1] > t + dt + 1e-6 * dt
-                if noise != 0 and _k == 0:
+                if noisy is not None and noise != 0 and _k == 0:
                     _noise_block(S, st, spare, has, use_gas, use_shot, ou_half, shot_half, al)
+                if lab is not None and use_det:
+                    for l in range(W):
+                        eta[l] = det_sigma * normal(st, spare, has, l)
+                if lab is not None and use_delay:
+                    hrow = step % nhist
+                    for l in range(W):
+                        u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
+                        cx, cy, cz = _feedback_vector(
+                            u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
+                        )
+                        hist[hrow, l] = cx * px[l] + cy * py[l] + cz * pz[l] + eta[l]
                 for sub in range(ns + 1):
                     if sub < ns:
                         tau = (a[sub] + pend) * dt
@@ -578,6 +618,33 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                     if merge and sub == ns - 1:
                         kpend = b[sub]
                         continue
+                    if lab is not None and use_delay and not plain:
+                        # the delayed measured signal: m constant over the kick
+                        pos = step + koff[sub] - delay
+                        i1 = int(math.floor(pos))
+                        fr = pos - i1
+                        have = i1 - 1 >= 0
+                        h0 = -fr * (fr - 1.0) * (fr - 2.0) / 6.0
+                        h1 = (fr + 1.0) * (fr - 1.0) * (fr - 2.0) / 2.0
+                        h2 = -(fr + 1.0) * fr * (fr - 2.0) / 2.0
+                        h3 = (fr + 1.0) * fr * (fr - 1.0) / 6.0
+                        j0 = (i1 - 1) % nhist
+                        j1 = i1 % nhist
+                        j2 = (i1 + 1) % nhist
+                        j3 = (i1 + 2) % nhist
+                        for l in range(W):
+                            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
+                                qw[l], qx[l], qy[l], qz[l]
+                            )
+                            tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
+                            sd = h0 * hist[j0, l] + h1 * hist[j1, l] + h2 * hist[j2, l]
+                            sd += h3 * hist[j3, l]
+                            mm = 1.0 + chir2 * sd if have else 1.0
+                            f = tk * min(max(mm, m_lo), m_hi)
+                            px[l] += tx * f
+                            py[l] += ty * f
+                            pz[l] += tz * f
+                        continue
                     if plain:
                         if diag:
                             for l in range(W):
@@ -625,6 +692,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                                 m_lo,
                                 m_hi,
                                 bounded,
+                                chir2 * eta[l] if lab is not None else 0.0,
                             )
                             fl[l] = 1.0 if need else 0.0
                             wide |= need
@@ -665,6 +733,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                                 m_lo,
                                 m_hi,
                                 bounded,
+                                chir2 * eta[l] if lab is not None else 0.0,
                             )
                             fl[l] = 1.0 if need else 0.0
                             wide |= need
@@ -687,7 +756,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p):
                                 py[l] = cpy[l] + tby[l] * F
                                 pz[l] = cpz[l] + tbz[l] * F
                 step += 1
-                if noise != 0:
+                if noisy is not None and noise != 0:
                     half = _k == sps - 1
                     _noise_block(
                         S,

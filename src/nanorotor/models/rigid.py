@@ -37,6 +37,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy import constants as sc
 
+from ..feedback.parametric import FeedbackLaw
 from ..feedback.signals import Signal
 from ..streams import initial_generator
 
@@ -231,70 +232,39 @@ def parse_rigid_signal(name: str) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
-class RigidFeedback:
-    """Ideal parametric feedback on a rigid body: a signal and a piecewise-constant chi(t).
+class RigidFeedback(FeedbackLaw):
+    """Parametric feedback on a rigid body: a signal and a piecewise-constant chi(t), with the
+    lab's detection noise and delay (nanorotor.feedback.parametric.FeedbackLaw, shared with the
+    symmetric top's Feedback).
 
     ``strength`` chi (s/m^2) holds from t = 0; each ``(time, strength)`` pair of ``schedule`` sets
     chi from that time on (right-continuous). ``max_modulation`` bounds |m - 1| (None: only
-    m >= 0).
+    m >= 0, or no bound with ``clip_modulation=False``). ``detection_noise``: one-sided PSD
+    (s^-2/Hz) of white noise on the measured q q' (held over a step); ``delay`` (s): the
+    modulation uses the signal measured that long before (the laser unmodulated until then).
     """
 
     signal: str = "none"
     strength: float = 0.0
     schedule: tuple[tuple[float, float], ...] = field(default_factory=tuple)
     max_modulation: float | None = None
+    detection_noise: float = 0.0
+    delay: float = 0.0
+    clip_modulation: bool = True
 
     def __post_init__(self) -> None:
         parse_rigid_signal(self.signal)
-        if not (math.isfinite(self.strength) and self.strength >= 0):
-            raise ValueError(f"feedback strength must be >= 0 (s/m^2), got {self.strength!r}")
-        sched = tuple((float(t), float(s)) for t, s in self.schedule)
-        times = [t for t, _ in sched]
-        if any(not (math.isfinite(t) and t >= 0) for t in times):
-            raise ValueError(f"feedback schedule times must be >= 0 (s), got {times!r}")
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-            raise ValueError(f"feedback schedule times must increase strictly, got {times!r}")
-        if any(not (math.isfinite(s) and s >= 0) for _, s in sched):
-            raise ValueError(f"feedback schedule strengths must be >= 0, got {sched!r}")
-        if self.max_modulation is not None and not (
-            math.isfinite(self.max_modulation) and self.max_modulation >= 0
-        ):
-            raise ValueError(f"feedback max_modulation must be >= 0, got {self.max_modulation!r}")
-        object.__setattr__(self, "schedule", sched)
+        object.__setattr__(self, "schedule", tuple((float(t), float(s)) for t, s in self.schedule))
+        self._check_law()
 
     @property
     def terms(self) -> tuple[str, ...]:
         return parse_rigid_signal(self.signal)
 
     @property
-    def active(self) -> bool:
-        """Whether any feedback acts at any time."""
-        return bool(self.terms) and (self.strength > 0 or any(s > 0 for _, s in self.schedule))
-
-    @property
-    def breakpoints(self) -> tuple[float, ...]:
-        """Times (s) at which chi jumps."""
-        return tuple(t for t, _ in self.schedule)
-
-    def strength_table(self) -> tuple[np.ndarray, np.ndarray]:
-        """(times, values) of the piecewise-constant chi(t) (s, s/m^2), times[0] = 0."""
-        times = np.array([0.0] + [t for t, _ in self.schedule])
-        values = np.array([self.strength] + [s for _, s in self.schedule])
-        if not self.terms:
-            values[:] = 0.0
-        return times, values
-
-    def strength_at(self, t: float | np.ndarray) -> np.ndarray:
-        """chi(t) (s/m^2), right-continuous."""
-        times, values = self.strength_table()
-        idx = np.searchsorted(times, np.asarray(t, dtype=float), side="right") - 1
-        return values[np.clip(idx, 0, len(values) - 1)]
-
-    def clip_bounds(self) -> tuple[float, float]:
-        """(m_min, m_max) of the clipped modulation (Eq. R4)."""
-        if self.max_modulation is None:
-            return 0.0, math.inf
-        return max(0.0, 1.0 - self.max_modulation), 1.0 + self.max_modulation
+    def has_terms(self) -> bool:
+        """Whether the signal has any term."""
+        return bool(self.terms)
 
 
 # --------------------------------------------------------------------------------------------
@@ -648,7 +618,7 @@ def modulation(
     """m = clip(1 + chi R_f^2 q q', m_min, m_max) (dimensionless), Eq. (R4)."""
     c = feedback_vector(rotor, R, signal, strength)
     m = 1.0 + np.sum(c * np.asarray(pi, dtype=float), axis=-1)
-    return np.clip(m, max(0.0, bounds[0]), bounds[1])
+    return np.clip(m, bounds[0], bounds[1])
 
 
 def feedback_kick(
@@ -671,16 +641,18 @@ def feedback_kick(
     pi = np.array(pi, dtype=float)
     tau = np.asarray(torque_body, dtype=float)
     c = np.asarray(c, dtype=float)
-    lo, hi = max(0.0, float(bounds[0])), float(bounds[1])
+    lo, hi = float(bounds[0]), float(bounds[1])
     kappa = float(c @ tau)
     s = 1.0 + float(c @ pi)
     region = "low" if s <= lo else ("high" if s >= hi else "free")
     t_left = float(dt)
     while t_left > 0.0:
         if region == "free":
-            if kappa > 0.0 and math.isfinite(hi):
+            if s > 0.0 and kappa > 0.0 and math.isfinite(hi):
                 t_sw, nxt = math.log(hi / s) / kappa, "high"
-            elif kappa < 0.0 and lo > 0.0:
+            elif s > 0.0 and kappa < 0.0 and lo > 0.0:
+                t_sw, nxt = math.log(lo / s) / kappa, "low"
+            elif s < 0.0 and kappa > 0.0 and math.isfinite(lo):  # unclipped: s < 0 grows to lo
                 t_sw, nxt = math.log(lo / s) / kappa, "low"
             else:
                 t_sw, nxt = math.inf, "free"
