@@ -27,20 +27,25 @@ def modulation(qqdot: np.ndarray | float, strength: float, length: float) -> np.
     return 1.0 + strength * length**2 * np.asarray(qqdot)
 
 
+@dataclass(frozen=True)
 class FeedbackLaw:
     """What every body's feedback shares (mixed into :class:`Feedback` and
     ``nanorotor.models.rigid.RigidFeedback``): the piecewise-constant chi(t) of ``strength`` and
     ``schedule``, the modulation bounds (``max_modulation``, ``clip_modulation``), and the lab's
     detection noise (``detection_noise``, one-sided PSD in s^-2/Hz on the measured q q') and
-    ``delay`` (s). The subclass says whether its signal has terms (``has_terms``)."""
+    ``delay`` (s). The subclass says whether its signal has terms (``has_terms``) and adds
+    ``clip_modulation`` after its own fields (positional order of before)."""
 
-    signal: str
-    strength: float
-    schedule: tuple[tuple[float, float], ...]
-    max_modulation: float | None
-    detection_noise: float
-    delay: float
-    clip_modulation: bool
+    signal: str = "none"
+    strength: float = 0.0
+    schedule: tuple[tuple[float, float], ...] = field(default_factory=tuple)
+    #: |m - 1| <= max_modulation (None: only m >= 0, a laser cannot have negative power)
+    max_modulation: float | None = None
+    #: one-sided PSD (s^-2/Hz) of white noise added to the measured q q' (0: perfect detection)
+    detection_noise: float = 0.0
+    #: the modulation uses the signal measured this long before (s)
+    delay: float = 0.0
+    # clip_modulation: each subclass's own last field (bool; False: m may go below 0)
 
     @property
     def has_terms(self) -> bool:  # pragma: no cover - every subclass says
@@ -109,15 +114,6 @@ class Feedback(FeedbackLaw):
     that time on (right-continuous), e.g. the ramp of Fig. 4(a).
     """
 
-    signal: str = "none"
-    strength: float = 0.0
-    schedule: tuple[tuple[float, float], ...] = field(default_factory=tuple)
-    #: |m - 1| <= max_modulation (None: only m >= 0, a laser cannot have negative power)
-    max_modulation: float | None = None
-    #: one-sided PSD (s^-2/Hz) of white noise added to the measured q q' (0: perfect detection)
-    detection_noise: float = 0.0
-    #: the modulation uses the signal measured this long before (s)
-    delay: float = 0.0
     #: "ideal" (q from the orientation) or a detector: "pbs45" (signal py), "split" (pz)
     detector: str = "ideal"
     #: the detector's calibrated response (detection.detector_quadratic_form); set by System

@@ -34,6 +34,7 @@ from ..models.rigid import (
 )
 from ..noise.rigid_noise import RigidNoise, rigid_ou_parameters, rigid_shot_parameters
 from .compositions import Composition, composition
+from .history import delay_in_steps, steps_per_period_for_delay
 from .step_rule import (
     RATE_STEP_EXACT,
     RATE_STEP_SPLIT,
@@ -285,9 +286,10 @@ def rigid_step(
     if steps_per_period:
         return choose_step(float(w), interval, steps_per_period)
     spp = steps_per_period_for(rigid_feedback_depth(rotor, feedback, temperature))
-    if feedback is not None and feedback.active and feedback.delay > 0:
-        need = composition(integrator).min_delay_steps() * (2.0 * math.pi / w) / feedback.delay
-        spp = max(spp, math.ceil(need * (1.0 + 1e-9)))
+    if feedback is not None and feedback.active:
+        spp = steps_per_period_for_delay(
+            spp, 2.0 * math.pi / w, feedback.delay, composition(integrator).min_delay_steps()
+        )
     rate_step = RATE_STEP_EXACT if kinetic == EXACT else RATE_STEP_SPLIT
     spp = rate_limited_steps(spp, float(w), max_rate, rate_step)
     return choose_step(float(w), interval, spp)
@@ -326,14 +328,7 @@ def rigid_kernel_parameters(
     lab = fb.active
     psd = fb.detection_noise if lab else 0.0
     det_sigma = math.sqrt(psd / (2.0 * dt)) if psd > 0 else 0.0
-    delay_steps = fb.delay / dt if lab else 0.0
-    if delay_steps > 0 and delay_steps < method.min_delay_steps():
-        need = method.min_delay_steps()
-        raise ValueError(
-            f"feedback delay {fb.delay:.3g} s is shorter than {need:.2f} integration steps "
-            f"({need * dt:.3g} s), the least the delayed-signal interpolation supports; "
-            "use 0 or a longer delay"
-        )
+    delay_steps = delay_in_steps(fb.delay if lab else 0.0, dt, method.min_delay_steps())
 
     def ou(h):
         if not nz.gas:

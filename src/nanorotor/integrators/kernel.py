@@ -32,6 +32,7 @@ from . import compile_target  # noqa: F401  (numba's CPU target, before any comp
 from .compositions import Composition
 from .compositions import composition as _composition
 from .flows import SERIES_P2, drift, kick_exact, kick_series, rotate_series
+from .history import delay_in_steps, delayed_weights, history_rows
 from .noise_step import noise_step, ou_parameters, shot_parameters
 from .rng import normal
 
@@ -138,7 +139,7 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p, noisy, lab):
     use_detq = det[10] != 0.0
     xi_family = wpy == 0.0 and wpz == 0.0  # signals of n_y, n_z only: a cheaper g(n)
     sync = noise != 0 or use_det or use_delay  # state needed at every step start
-    nhist = int(delay) + 8 if use_delay else 1
+    nhist = history_rows(delay)
     # time offsets (in steps) of the kicks within a step: cumulative drift coefficients
     fsal = a[0] == 0.0 and a[ns] == 0.0
     koff = np.empty(ns)
@@ -268,18 +269,9 @@ def _splitting_kernel(n0, L0, rng, out_n, out_L, p, noisy, lab):
                         continue
                     if lab is not None and use_delay:
                         # ---- kick with the delayed measured signal: m constant over the kick
-                        pos = step + koff[sub] - delay
-                        i1 = int(math.floor(pos))
-                        fr = pos - i1
-                        have = i1 - 1 >= 0
-                        w0 = -fr * (fr - 1.0) * (fr - 2.0) / 6.0
-                        w1 = (fr + 1.0) * (fr - 1.0) * (fr - 2.0) / 2.0
-                        w2 = -(fr + 1.0) * fr * (fr - 2.0) / 2.0
-                        w3 = (fr + 1.0) * fr * (fr - 1.0) / 6.0
-                        r0 = (i1 - 1) % nhist
-                        r1 = i1 % nhist
-                        r2_ = (i1 + 1) % nhist
-                        r3 = (i1 + 2) % nhist
+                        r0, r1, r2_, r3, w0, w1, w2, w3, have = delayed_weights(
+                            step + koff[sub] - delay, nhist
+                        )
                         for l in range(W):
                             x = nx[l]
                             y = ny[l]
@@ -518,15 +510,7 @@ def integrate_ensemble(
         raise ValueError("gas damping rates and gas_kT must be >= 0")
     if detection_noise < 0 or delay < 0:
         raise ValueError("detection_noise and delay must be >= 0")
-    delay_steps = delay / dt
-    if delay > 0:
-        need = method.min_delay_steps()
-        if delay_steps < need:
-            raise ValueError(
-                f"feedback delay {delay:.3g} s is shorter than {need:.2f} integration steps "
-                f"({need * dt:.3g} s), the least the delayed-signal interpolation supports; "
-                "use 0 or a longer delay"
-            )
+    delay_steps = delay_in_steps(delay, dt, method.min_delay_steps())
     N = n0.shape[0]
     out_n = np.empty((N, n_samples, 3))
     out_L = np.empty((N, n_samples, 3))

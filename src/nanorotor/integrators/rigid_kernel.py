@@ -32,6 +32,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
+from .history import delayed_weights, history_rows
 from .rigid_exact import free_rotation, free_rotation_block
 from .rigid_flows import (
     SERIES_P2,
@@ -477,7 +478,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
     nchi = chi_times.shape[0]
     sync = noise != 0 or use_det or use_delay  # state needed at every step start
     fsal = a[0] == 0.0 and a[ns] == 0.0
-    nhist = int(delay) + 8 if use_delay else 1
+    nhist = history_rows(delay)
     koff = np.empty(ns)  # time offsets (in steps) of the kicks within a step
     acc = 0.0
     for c in range(ns):
@@ -620,18 +621,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                         continue
                     if lab is not None and use_delay and not plain:
                         # the delayed measured signal: m constant over the kick
-                        pos = step + koff[sub] - delay
-                        i1 = int(math.floor(pos))
-                        fr = pos - i1
-                        have = i1 - 1 >= 0
-                        h0 = -fr * (fr - 1.0) * (fr - 2.0) / 6.0
-                        h1 = (fr + 1.0) * (fr - 1.0) * (fr - 2.0) / 2.0
-                        h2 = -(fr + 1.0) * fr * (fr - 2.0) / 2.0
-                        h3 = (fr + 1.0) * fr * (fr - 1.0) / 6.0
-                        j0 = (i1 - 1) % nhist
-                        j1 = i1 % nhist
-                        j2 = (i1 + 1) % nhist
-                        j3 = (i1 + 2) % nhist
+                        j0, j1, j2, j3, h0, h1, h2, h3, have = delayed_weights(
+                            step + koff[sub] - delay, nhist
+                        )
                         for l in range(W):
                             u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
                                 qw[l], qx[l], qy[l], qz[l]

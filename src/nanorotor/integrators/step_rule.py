@@ -118,11 +118,13 @@ def default_steps_per_period(system: System, composition: Composition = DEFAULT_
     """The default steps per libration period of the fast engine for this system: set by the
     feedback depth (:func:`steps_per_period_for`), and, with a feedback delay, at least enough
     steps that the delay spans the history the composition's interpolation needs."""
+    from .history import steps_per_period_for_delay
+
     spp = steps_per_period_for(feedback_depth(system))
     fb = system.feedback
-    if fb.active and fb.delay > 0:
-        need = composition.min_delay_steps() * system.period / fb.delay
-        spp = max(spp, math.ceil(need * (1.0 + 1e-9)))
+    if fb.active:
+        need = composition.min_delay_steps()
+        spp = steps_per_period_for_delay(spp, system.period, fb.delay, need)
     return spp
 
 

@@ -30,7 +30,7 @@ docs/rigid_body.md; PHYSICS.md Sec. 10 states the physics. Conventions:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from itertools import permutations
 from types import MappingProxyType
 
@@ -244,12 +244,6 @@ class RigidFeedback(FeedbackLaw):
     modulation uses the signal measured that long before (the laser unmodulated until then).
     """
 
-    signal: str = "none"
-    strength: float = 0.0
-    schedule: tuple[tuple[float, float], ...] = field(default_factory=tuple)
-    max_modulation: float | None = None
-    detection_noise: float = 0.0
-    delay: float = 0.0
     clip_modulation: bool = True
 
     def __post_init__(self) -> None:
