@@ -357,12 +357,11 @@ def test_a_general_body_reduces_its_series_too(tmp_path):
     assert np.array_equal(ds["energy_quantile"].values, np.quantile(e, [0.05, 0.5, 0.95], axis=0))
     assert np.array_equal(ds["energy_final"].values, e[:, -1])
     assert ds["quaternion"].dims == ("trajectory", "time", "component")
-    for bad, says in (
-        ({"statistics": ["quaternion"]}, "output.statistics.0"),
-        ({"variables": ["p45"]}, "p45 / px"),
-    ):
-        with pytest.raises(ConfigError, match=says):
-            parse_config({**RIGID, "output": {**RIGID["output"], **bad}})
+    with pytest.raises(ConfigError, match="output.statistics.0"):
+        parse_config({**RIGID, "output": {**RIGID["output"], "statistics": ["quaternion"]}})
+    # the detector traces exist for every body since issue 22 (tests/test_rigid_detection.py)
+    traces = parse_config({**RIGID, "output": {**RIGID["output"], "variables": ["p45"]}})
+    assert traces.engine == "general"
 
 
 def test_the_summary_figure_is_drawn_from_the_statistics(tmp_path, reduced):

@@ -59,8 +59,10 @@ __all__ = [
     "effective_polarizability",
     "polarizability_tensor",
     "polarization_vector",
+    "effective_polarizability_tensor",
     "incident_field_on_axis",
     "induced_dipole",
+    "dipole_from_polarizability",
     "dipole_scattered_power",
     "scattered_power_in_cone",
     "incident_power_in_cone",
@@ -69,9 +71,11 @@ __all__ = [
     "detector_kernels",
     "signals_from_dipole",
     "detector_signals",
+    "detector_signals_from_polarizability",
     "alpha_bar",
     "axial_offset_formula",
     "axial_offset_force_balance",
+    "axial_offset_force_balance_tensor",
     "axial_offset_dipole_force",
     "signal_calibration",
     "dipole_from_signals",
@@ -130,6 +134,30 @@ def polarizability_tensor(
     return alpha_x * np.eye(3) + (alpha_z - alpha_x) * n[..., :, None] * n[..., None, :]
 
 
+def effective_polarizability_tensor(
+    alpha: np.ndarray, wavelength: float, radiation_reaction: bool = True
+) -> np.ndarray:
+    """A real symmetric polarizability tensor (3, 3) (C m^2/V) as the complex tensor the dipole
+    sees: with radiation reaction, ``radiation_reaction_polarizability`` applied to each
+    principal value, alpha_eff = V diag(alpha_eff(a_k)) V^T (alpha = V diag(a_k) V^T; the same
+    function of alpha in any frame, so R alpha_eff R^T is the effective lab tensor); without, alpha
+    itself (as complex). For diag(a_x, a_x, a_z) it is diag of ``effective_polarizability``.
+    """
+    a = np.asarray(alpha)
+    if (
+        a.shape != (3, 3)
+        or np.iscomplexobj(a)
+        or np.max(np.abs(a - a.T)) > 1e-12 * np.max(np.abs(a))
+    ):
+        raise ValueError("alpha must be a real symmetric 3x3 tensor (C m^2/V)")
+    a = 0.5 * (a + a.T).astype(float)
+    if not radiation_reaction:
+        return a.astype(complex)
+    w, v = np.linalg.eigh(a)
+    eff = np.array([radiation_reaction_polarizability(x, wavelength) for x in w])
+    return (v * eff) @ v.T
+
+
 def polarization_vector(ellipticity: float) -> np.ndarray:
     """e = (cos th, i sin th, 0) (dimensionless, |e| = 1); th = 0 is linear along x."""
     return np.array([math.cos(ellipticity), 1j * math.sin(ellipticity), 0.0], dtype=complex)
@@ -181,10 +209,20 @@ def induced_dipole(
     """Induced dipole p = alpha_lab E_inc(0, 0, offset), shape (..., 3), complex (C m)."""
     a_x, a_z = effective_polarizability(particle, trap.wavelength, radiation_reaction)
     tensor = polarizability_tensor(alpha_angle, beta_angle, a_x, a_z)
+    return dipole_from_polarizability(tensor, trap=trap, offset=offset, focal_field=focal_field)
+
+
+def dipole_from_polarizability(
+    alpha_lab: np.ndarray, *, trap: Trap, offset: float = 0.0, focal_field: str = "paraxial"
+) -> np.ndarray:
+    """p = alpha_lab E_inc(0, 0, offset) (..., 3), complex (C m), for lab-frame tensors
+    alpha_lab (..., 3, 3) (C m^2/V; any body: R alpha_eff R^T of a general rigid body, see
+    ``effective_polarizability_tensor``). E_inc = E(offset) e as ``incident_field_on_axis``
+    and ``polarization_vector`` (the model of the module doc)."""
     field = complex(incident_field_on_axis(offset, trap, focal_field)) * polarization_vector(
         trap.ellipticity
     )
-    return tensor @ field
+    return alpha_lab @ field
 
 
 # ----------------------------------------------------------------------------- power checks
@@ -381,6 +419,36 @@ def detector_signals(
     return out
 
 
+def detector_signals_from_polarizability(
+    alpha_lab: np.ndarray,
+    *,
+    trap: Trap,
+    offset: float = 0.0,
+    n_theta: int = 64,
+    n_phi: int = 32,
+    collection_na: float | None = None,
+    focal_field: str = "paraxial",
+    kernels: DetectorKernels | None = None,
+) -> dict:
+    """P45 and Px (W) of a particle of any shape, from its lab-frame polarizability tensors
+    alpha_lab (..., 3, 3) (C m^2/V, complex with radiation reaction: R alpha_eff R^T of a
+    general body, ``effective_polarizability_tensor``): the dipole of
+    ``dipole_from_polarizability`` through ``signals_from_dipole``. Returns the same dict as
+    :func:`detector_signals` (with "p"); ``kernels`` (from ``detector_kernels`` at this offset)
+    skips the aperture integrals."""
+    p = dipole_from_polarizability(alpha_lab, trap=trap, offset=offset, focal_field=focal_field)
+    kern = (
+        detector_kernels(
+            trap, offset=offset, collection_na=collection_na, n_theta=n_theta, n_phi=n_phi
+        )
+        if kernels is None
+        else kernels
+    )
+    out = signals_from_dipole(p, kern)
+    out["p"] = p
+    return out
+
+
 # ----------------------------------------------------------------------------- axial offset
 def _radius(particle: Particle) -> float:
     if isinstance(particle, Dumbbell):
@@ -421,16 +489,43 @@ def axial_offset_force_balance(
     Momentum per scattered photon is hbar k (plane wave), as in the paper; the Gouy-phase
     reduction of the scattering force is in ``axial_offset_dipole_force``.
     """
-    k = 2.0 * math.pi / trap.wavelength
     a_x, a_z = (complex(a) for a in particle.polarizability)
-    e = polarization_vector(trap.ellipticity)
     tensor_raw = polarizability_tensor(0.0, math.pi / 2, a_x, a_z)
-    p_raw = tensor_raw @ e  # dipole per unit field
+    tensor_eff = None
     if radiation_reaction:
         ae_x, ae_z = effective_polarizability(particle, trap.wavelength, True)
-        p_eff = polarizability_tensor(0.0, math.pi / 2, ae_x, ae_z) @ e
-    else:
-        p_eff = p_raw
+        tensor_eff = polarizability_tensor(0.0, math.pi / 2, ae_x, ae_z)
+    return _force_balance_offset(tensor_raw, tensor_eff, trap)
+
+
+def axial_offset_force_balance_tensor(
+    alpha: np.ndarray, trap: Trap, radiation_reaction: bool = False
+) -> float:
+    """z_d (m) of :func:`axial_offset_force_balance` for a body given by its real symmetric
+    polarizability tensor alpha (3, 3) (C m^2/V, any frame: a general rigid body's body-frame
+    tensor): the same balance with the lab tensor at the equilibrium orientation, the long axis
+    (largest principal value a1) along x and the middle one (a2) along y, alpha_lab =
+    diag(a1, a2, a3) (the minimum of U of docs/rigid_body.md Eq. R1). For diag(a_x, a_x, a_z)
+    it is the symmetric top's offset."""
+    a = np.asarray(alpha, dtype=float)
+    w = np.linalg.eigvalsh(0.5 * (a + a.T))[::-1]  # a1 >= a2 >= a3
+    tensor_raw = np.diag(w).astype(complex)
+    tensor_eff = None
+    if radiation_reaction:
+        tensor_eff = np.diag([radiation_reaction_polarizability(x, trap.wavelength) for x in w])
+    return _force_balance_offset(tensor_raw, tensor_eff, trap)
+
+
+def _force_balance_offset(
+    tensor_raw: np.ndarray, tensor_eff: np.ndarray | None, trap: Trap
+) -> float:
+    """The Appendix B balance of :func:`axial_offset_force_balance` for the lab tensors (3, 3)
+    at the equilibrium orientation: raw (absorption) and radiation-reaction corrected (the
+    scattering and the stiffness; None: the raw one)."""
+    k = 2.0 * math.pi / trap.wavelength
+    e = polarization_vector(trap.ellipticity)
+    p_raw = tensor_raw @ e  # dipole per unit field
+    p_eff = p_raw if tensor_eff is None else tensor_eff @ e
     sigma_sc = k**4 * np.sum(np.abs(p_eff) ** 2) / (6.0 * math.pi * EPS0**2)
     sigma_abs = k * np.imag(np.vdot(e, p_raw)) / EPS0  # intrinsic absorption (0 for real index)
     e0 = trap.field_amplitude

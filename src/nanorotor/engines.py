@@ -146,13 +146,6 @@ FEATURES: tuple[Feature, ...] = (
         lambda c: not c.feedback.clip_modulation,
     ),
     Feature(
-        "output p45 / px (detector traces)",
-        True,
-        False,
-        "the traces are computed from the symmetric top's scattered field (docs/detection.md)",
-        _traces,
-    ),
-    Feature(
         "run.method = 'reference' with gas or shot noise (the SDE reference)",
         True,
         False,
@@ -169,6 +162,15 @@ FEATURES: tuple[Feature, ...] = (
         "angular_frequency sets omega without the laser's field: give the laser's power and "
         "numerical_aperture (or trap.field_amplitude) instead",
         lambda c: c.trap.angular_frequency is not None and c.noise.shot_noise,
+    ),
+    Feature(
+        "trap.angular_frequency with output p45 / px (detector traces)",
+        True,
+        False,
+        "the traces are powers ~ E0^2, and the general engine's E0 is the field that gives "
+        "angular_frequency, not the laser's (the symmetric engine's traces use the laser's): "
+        "give the laser's power and numerical_aperture (or trap.field_amplitude) instead",
+        lambda c: c.trap.angular_frequency is not None and _traces(c),
     ),
 )
 

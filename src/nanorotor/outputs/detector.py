@@ -15,6 +15,16 @@ tested). ``method="auto"`` takes the quadratic form where it applies. The partic
 axial offset of the radiation-pressure force balance (``axial_offset_force_balance``, the
 offset the detector-based feedback uses) unless another is given.
 
+A general rigid body (:class:`nanorotor.rigid_system.RigidSystem`; route "tensor"): the samples
+are its quaternions q (body -> lab), the lab tensor alpha_lab = R(q) A R(q)^T with A the
+body-frame effective polarizability (:func:`nanorotor.detection.effective_polarizability_tensor`,
+radiation reaction on the principal values), and the powers
+:func:`nanorotor.detection.detector_signals_from_polarizability` with the same aperture kernels
+(the same dipole, p = alpha_lab E_inc, and the same optics as the symmetric route; for a
+symmetric top they agree with it to ~1e-14 of the signal scale, tested). The offset is the force
+balance of the body's tensor at its equilibrium orientation
+(:func:`nanorotor.detection.axial_offset_force_balance_tensor`).
+
 Detection noise (optional): white, one-sided PSD ``noise_psd`` in W^2/Hz, added per sample as
 sigma * N(0, 1) with sigma = sqrt(noise_psd / (2 dt)) (dt the sample interval), so the trace's
 Welch PSD has the flat level noise_psd. Trajectory k's noise comes from
@@ -28,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,15 +46,22 @@ from ..detection import (
     DETECTORS,
     DetectorKernels,
     axial_offset_force_balance,
+    axial_offset_force_balance_tensor,
     detector_kernels,
     detector_quadratic_form,
     detector_signal,
+    detector_signals_from_polarizability,
+    effective_polarizability_tensor,
     induced_dipole,
     signals_from_dipole,
 )
+from ..models.rigid import rotation_matrix
 from ..state import angles_from_axis
 from ..streams import STREAM_DETECTOR, detector_generator
 from ..system import System
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..rigid_system import RigidSystem
 
 __all__ = [
     "DETECTOR_SIGNALS",
@@ -76,7 +94,9 @@ DETECTOR_ATTRS: dict[str, dict[str, str]] = {
 class DetectorModel:
     """What the detector traces need: the particle and trap, the axial offset (m), the dipole
     model and the aperture kernels (``detection.detector_kernels``, computed once); with the
-    quadratic-form route, ``forms[name] = (detector_quadratic_form, P at n = x in W)``."""
+    quadratic-form route, ``forms[name] = (detector_quadratic_form, P at n = x in W)``; for a
+    general rigid body, ``body_tensor`` = its body-frame effective polarizability A (3, 3),
+    complex (C m^2/V), and the samples are quaternions (route "tensor")."""
 
     particle: object
     trap: object
@@ -85,14 +105,22 @@ class DetectorModel:
     focal_field: str
     kernels: DetectorKernels
     forms: dict | None = None
+    body_tensor: np.ndarray | None = None
 
     @property
     def method(self) -> str:
+        if self.body_tensor is not None:
+            return "tensor"
         return "dipole" if self.forms is None else "quadratic_form"
+
+    @property
+    def sample_width(self) -> int:
+        """Components of one orientation sample: 4 (quaternion, general body) or 3 (axis n)."""
+        return 3 if self.body_tensor is None else 4
 
 
 def detector_model(
-    system: System,
+    system: System | RigidSystem,
     *,
     offset: float | None = None,
     radiation_reaction: bool = True,
@@ -101,16 +129,34 @@ def detector_model(
     method: str = "auto",
 ) -> DetectorModel:
     """The detector of ``system`` (defaults as ``detection.detector_signals``; ``offset`` (m)
-    default: ``axial_offset_force_balance(particle, trap)``). ``method``: "dipole",
-    "quadratic_form" (linear polarisation, paraxial field, the trap's NA) or "auto" (the
-    quadratic form where it applies)."""
+    default: ``axial_offset_force_balance(particle, trap)``, for a general body
+    ``axial_offset_force_balance_tensor``). ``method``: "dipole", "quadratic_form" (linear
+    polarisation, paraxial field, the trap's NA) or "auto" (the quadratic form where it
+    applies); a general body (:class:`~nanorotor.rigid_system.RigidSystem`) has the route
+    "tensor" ("auto" or "tensor")."""
+    from ..rigid_system import RigidSystem
+
+    if method not in ("auto", "dipole", "quadratic_form", "tensor"):
+        raise ValueError(
+            f"method must be 'auto', 'dipole', 'quadratic_form' or 'tensor', got {method!r}"
+        )
     particle, trap = system.particle, system.trap
+    if isinstance(system, RigidSystem):
+        if method not in ("auto", "tensor"):
+            raise ValueError(f"a general body's traces take method 'tensor', got {method!r}")
+        alpha = particle.polarizability_tensor
+        z = axial_offset_force_balance_tensor(alpha, trap) if offset is None else float(offset)
+        kern = detector_kernels(trap, offset=z, collection_na=collection_na)
+        body = effective_polarizability_tensor(alpha, trap.wavelength, radiation_reaction)
+        return DetectorModel(
+            particle, trap, z, radiation_reaction, focal_field, kern, body_tensor=body
+        )
+    if method == "tensor":
+        raise ValueError("method 'tensor' is the general body's; a symmetric top has 'dipole'")
     z = axial_offset_force_balance(particle, trap) if offset is None else float(offset)
     kern = detector_kernels(trap, offset=z, collection_na=collection_na)
     model = DetectorModel(particle, trap, z, radiation_reaction, focal_field, kern)
     form_applies = trap.ellipticity == 0.0 and focal_field == "paraxial" and collection_na is None
-    if method not in ("auto", "dipole", "quadratic_form"):
-        raise ValueError(f"method must be 'auto', 'dipole' or 'quadratic_form', got {method!r}")
     if method == "quadratic_form" and not form_applies:
         raise ValueError(
             "the quadratic form needs linear polarisation, the paraxial field and the trap's NA"
@@ -128,7 +174,18 @@ def detector_model(
 
 
 def _signals(n: np.ndarray, model: DetectorModel) -> dict[str, np.ndarray]:
-    """Signals (W) of axis samples n (..., 3) by the model's route."""
+    """Signals (W) of axis samples n (..., 3), or quaternions (..., 4) of a general body, by
+    the model's route."""
+    if model.body_tensor is not None:
+        R = rotation_matrix(n)
+        alpha_lab = R @ model.body_tensor @ np.swapaxes(R, -1, -2)
+        return detector_signals_from_polarizability(
+            alpha_lab,
+            trap=model.trap,
+            offset=model.offset,
+            focal_field=model.focal_field,
+            kernels=model.kernels,
+        )
     if model.forms is not None:
         return {
             name: p_x + detector_signal(n, form) / form[-1]
@@ -157,7 +214,8 @@ def detector_traces(
     seed: int | None = None,
     indices: Iterable[int] | None = None,
 ) -> dict[str, np.ndarray]:
-    """Detector outputs (W), shape (N, S) each, for axis samples ``n`` (N, S, 3).
+    """Detector outputs (W), shape (N, S) each, for axis samples ``n`` (N, S, 3) (a general
+    body's model: its quaternions (N, S, 4)).
 
     ``noise_psd``: one-sided white-noise PSD (W^2/Hz), one for both signals or per name; when
     positive, ``sample_interval`` (s), ``seed`` and the trajectory ``indices`` (default
@@ -168,8 +226,9 @@ def detector_traces(
     if unknown:
         raise ValueError(f"detector signals are {DETECTOR_SIGNALS}; got {sorted(unknown)}")
     n = np.asarray(n, dtype=np.float64)
-    if n.ndim != 3 or n.shape[-1] != 3:
-        raise ValueError(f"n must be (trajectories, samples, 3), got {n.shape}")
+    width = model.sample_width
+    if n.ndim != 3 or n.shape[-1] != width:
+        raise ValueError(f"n must be (trajectories, samples, {width}), got {n.shape}")
     psd = (
         {k: float(noise_psd.get(k, 0.0)) for k in names}
         if isinstance(noise_psd, Mapping)

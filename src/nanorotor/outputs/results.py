@@ -40,6 +40,8 @@ from .statistics import QUANTILES, MomentsPartial, QuantilePartial
 if TYPE_CHECKING:
     import xarray as xr
 
+    from ..rigid_system import RigidSystem
+
 __all__ = ["OutputPlan", "ChunkPartials", "output_attrs", "psd_units", "OUTPUT_VARIABLES"]
 
 #: variables the reductions accept
@@ -142,7 +144,7 @@ class OutputPlan:
         self,
         n: np.ndarray,
         L: np.ndarray,
-        system: System,
+        system: System | RigidSystem,
         times: np.ndarray,
         *,
         indices: Iterable[int] | None = None,
@@ -151,14 +153,17 @@ class OutputPlan:
         noise_psd: float | Mapping[str, float] = 0.0,
     ) -> dict[str, np.ndarray]:
         """The series (n_traj, S) the reductions need, from a chunk's samples n, L (n_traj, S,
-        3) at ``times`` (s): :func:`nanorotor.observables.observables` for the results
+        3) at ``times`` (s) -- a general body's (q, pi), (n_traj, S, 4) and (n_traj, S, 3):
+        :func:`nanorotor.observables.observables` (``rigid_observables``) for the results
         variables, :func:`.detector.detector_traces` for p45/px (``detector`` default:
         ``detector_model(system)``; ``noise_psd`` in W^2/Hz with ``seed`` and the trajectory
         ``indices``)."""
-        from ..observables import observables
+        from ..observables import observables, rigid_observables
+        from ..rigid_system import RigidSystem
 
+        observe = rigid_observables if isinstance(system, RigidSystem) else observables
         wanted = [v for v in self.variables if v in SERIES_VARIABLES]
-        out = {k: v for k, v in observables(n, L, system, times, wanted).items() if k in wanted}
+        out = {k: v for k, v in observe(n, L, system, times, wanted).items() if k in wanted}
         if self.detector_signals:
             model = detector_model(system) if detector is None else detector
             out.update(

@@ -67,7 +67,12 @@ def trace_noise_psd(system: System, model) -> dict[str, float]:
     """White noise (W^2/Hz, one-sided) on the detector traces for the config's
     ``feedback.detection_noise`` S (s^-2/Hz, on the measured q q'): S_P = (S / omega^2) k^2,
     k the detector's calibration slope dP/dq (W), omega the libration frequency
-    (docs/outputs.md, "Detection noise on the traces"). Zero without detection noise."""
+    (docs/outputs.md, "Detection noise on the traces"). Zero without detection noise, and for
+    a general body (its engine has no detection noise: ``engines.FEATURES``)."""
+    from ..rigid_system import RigidSystem
+
+    if isinstance(system, RigidSystem):
+        return dict.fromkeys(DETECTOR_SIGNALS, 0.0)
     fb = system.feedback
     S = float(fb.detection_noise) if fb.active else 0.0
     if S <= 0:
