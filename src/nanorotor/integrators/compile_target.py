@@ -1,9 +1,9 @@
 """The CPU target of the compiled kernels: the one process-wide numba setting nanorotor makes.
 
 Importing this module calls :func:`prefer_wide_vectors` once. Every module that defines numba
-kernels (integrators.kernel, .flows, .rng, .noise_step, .samples and feedback.compiled) imports
-it first, so the call is made before nanorotor compiles anything; modules without kernels
-(config, io, thermal, the physics) do not import numba at all.
+kernels (integrators.kernel, .flows, .rng, .noise_step, .samples, feedback.compiled and
+feedback.rigid_detector) imports it first, so the call is made before nanorotor compiles
+anything; modules without kernels (config, io, thermal, the physics) do not import numba at all.
 """
 
 from __future__ import annotations
