@@ -19,7 +19,9 @@ import pytest
 import nanorotor
 from nanorotor import detection as det
 from nanorotor.config import ConfigError, parse_config
+from nanorotor.ensemble import initial_states, integrate_states
 from nanorotor.models.rigid import EXAMPLE_BODY, rotation_matrix
+from nanorotor.outputs import OutputPlan
 from nanorotor.outputs.detector import detector_model, detector_traces
 from nanorotor.rigid_system import RigidParticle, RigidSystem
 from nanorotor.trap import Trap
@@ -203,6 +205,14 @@ def test_an_asymmetric_body_reduces_its_traces():
         rtol=0,
         atol=1e-12 * np.abs(want["p45"]).max(),
     )
+    # OutputPlan.series of the chunk's (q, pi): the rigid observables and the same traces
+    system, times, idx = cfg.system(), cfg.sample_times(), np.arange(2)
+    q, pi = integrate_states(cfg, system, initial_states(cfg, system, idx), times, indices=idx)
+    plan = OutputPlan(2, cfg.output.sample_interval, cfg.n_samples, statistics=("p45", "p_y"))
+    series = plan.series(q, pi, system, times, indices=idx)
+    np.testing.assert_array_equal(series["p45"], want["p45"])
+    n = rotation_matrix(q) @ system.rotor.long_axis
+    np.testing.assert_array_equal(series["p_y"], n[..., 0] * n[..., 1])
 
 
 def test_the_traces_run_on_both_engines_but_not_with_omega_on_the_general():
