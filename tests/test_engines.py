@@ -163,6 +163,33 @@ def test_the_lab_loop_is_the_same_on_both_engines(lab):
     assert np.max(np.abs(c["energy"].values - e) / e) > 1e-3  # the feature acts
 
 
+@pytest.mark.parametrize("detector, signal", [("pbs45", "py"), ("split", "pz")])
+def test_the_detector_in_the_loop_is_the_same_on_both_engines(detector, signal):
+    """feedback.detector on a dumbbell (linear polarisation, as the detectors need): the general
+    engine's calibrated detector signal (feedback.rigid_detector, from the full tensor) against
+    the symmetric engine's quadratic form, the same state and step: energy and p_y, p_z, tip_z
+    within 1e-8 over 0.1 ms, and the detector's loop differs from the ideal signal's (the
+    detector's q is n_x n_y only to first order)."""
+    over = {
+        "trap.ellipticity": 0.0,
+        "feedback.signal": signal,
+        "feedback.detector": detector,
+        "feedback.strength": "1e10 s/m^2",
+        "run.steps_per_period": 40,
+        "output.sample_interval": "1 us",
+        "run.duration": "100 us",
+    }
+    a = nanorotor.simulate(BASE, {**over, "run.engine": "symmetric"}, progress=False)
+    b = nanorotor.simulate(BASE, {**over, "run.engine": "general"}, progress=False)
+    e = a["energy"].values
+    assert np.max(np.abs(b["energy"].values - e) / e) < 1e-8
+    for v in ("p_y", "p_z", "tip_z"):
+        assert np.max(np.abs(b[v].values - a[v].values)) < 1e-8, v
+    ideal = {**over, "feedback.detector": "ideal", "run.engine": "general"}
+    c = nanorotor.simulate(BASE, ideal, progress=False)
+    assert np.max(np.abs(c["energy"].values - e) / e) > 1e-4
+
+
 def test_the_general_system_of_a_symmetric_top_has_its_physics():
     """Small-angle frequencies, gas damping and shot-noise heating of the converted body equal
     the symmetric top's own formulas."""

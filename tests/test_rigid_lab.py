@@ -157,3 +157,42 @@ def test_the_unclipped_modulation_follows_the_reference_route(max_modulation):
     m = modulation(ROTOR, rotation_matrix(qr), pr, fb.signal, fb.strength, (-np.inf, np.inf))
     assert np.min(m) < -0.1
     assert rotation_error(out[True][0], qr) > 1e-4  # 100x the accuracy asserted above
+
+
+TABLE_BODY = {
+    "shape": "rigid",
+    "mass": "2.06e-17 kg",
+    "moments_of_inertia": [1.0e-31, 0.8e-31, 0.3e-31],
+    "polarizability": [
+        [3.0e-32, 0.1e-32, 0.0],
+        [0.1e-32, 3.3e-32, 0.2e-32],
+        [0.0, 0.2e-32, 4.3e-32],
+    ],
+    "feedback_length": "85 nm",
+}
+
+
+@pytest.mark.parametrize("detector, signal", [("pbs45", "py"), ("split", "pz")])
+def test_the_detector_in_the_loop_follows_the_reference_route(detector, signal):
+    """feedback.detector on an asymmetric body with a full polarizability table: the kernel's
+    loop on the calibrated detector signal (feedback.rigid_detector's h, c0 = I^-1 h) against the
+    DOP853 route, whose right-hand side evaluates the same signal by the numpy route: energy
+    within 1e-8 relative and the rotation within 1e-8 over 50 us at 40 steps per period, two
+    thermal states (measured: 8e-11, 1.5e-10); the detector's loop is not the ideal one (16-26 %
+    apart in eps: the detector's q is n_x n_y only to first order)."""
+    import nanorotor
+
+    cfg = {
+        "particle": TABLE_BODY,
+        "trap": {"field_amplitude": "1.4e7 V/m"},
+        "feedback": {"signal": signal, "detector": detector, "strength": "1e9 s/m^2"},
+        "run": {"trajectories": 2, "duration": "50 us", "steps_per_period": 40, "seed": 3},
+        "output": {"sample_interval": "5 us", "variables": ["energy", "quaternion"]},
+    }
+    fast = nanorotor.simulate(cfg, progress=False)
+    ref = nanorotor.simulate(cfg, {"run.method": "reference"}, progress=False)
+    e = ref["energy"].values
+    assert np.max(np.abs(fast["energy"].values - e) / e) < 1e-8
+    assert rotation_error(fast["quaternion"].values, ref["quaternion"].values) < 1e-8
+    ideal = nanorotor.simulate(cfg, {"feedback.detector": "ideal"}, progress=False)
+    assert np.max(np.abs(ideal["energy"].values - e) / e) > 0.05

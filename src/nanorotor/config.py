@@ -745,6 +745,11 @@ class Config(_Section):
             damping = (gamma_perp, gamma_perp, gamma_axial)
             trap = symmetric_top_trap(particle, trap)
             particle = RigidParticle.from_symmetric_top(particle, self.particle.shape)
+        form = None
+        if fb.detector != "ideal":
+            from .feedback.rigid_detector import rigid_detector_form
+
+            form = rigid_detector_form(fb.detector, particle=particle, trap=trap)
         return RigidSystem(
             particle,
             trap,
@@ -756,6 +761,8 @@ class Config(_Section):
                 fb.detection_noise,
                 fb.delay,
                 fb.clip_modulation,
+                fb.detector,
+                None if form is None else tuple(float(c) for c in form),
             ),
             env.temperature,
             self._environment(),

@@ -61,9 +61,6 @@ def _axis_along_z(cfg: Config) -> bool:
     return abs(1.0 - 2.0 * (x * x + y * y)) > 1.0 - 1e-12  # R_zz = cos(beta) = +-1
 
 
-_NOT_YET = "not yet in the general engine's kernel"
-
-
 def _symmetric_signals() -> tuple[str, ...]:
     from .feedback import SIGNALS
 
@@ -115,14 +112,6 @@ FEATURES: tuple[Feature, ...] = (
         "the symmetric engine's step follows from the libration alone (its tail states' error "
         "is measured in docs/integrator.md)",
         lambda c: c.run.step_rule == "any-state",
-    ),
-    Feature(
-        "feedback.detector = 'pbs45' or 'split'",
-        True,
-        False,
-        "the detectors' quadratic forms are derived for the symmetric top (docs/detection.md); "
-        + _NOT_YET,
-        lambda c: c.feedback.detector != "ideal",
     ),
     Feature(
         "run.method = 'reference' with gas or shot noise (the SDE reference)",

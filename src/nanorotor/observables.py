@@ -65,7 +65,8 @@ def rigid_observables(
     tip_y = n_y, tip_z = n_z; energy is eps of Eq. (R7) (docs/rigid_body.md); ``quaternion``
     the orientation (w, x, y, z). Over trajectory: ``omega3`` the initial body angular velocity
     along e1 (conserved only for a symmetric top about e1) and ``clip_count`` the samples at
-    which 1 + chi R_f^2 q q' < 0 (m clipped to 0)."""
+    which 1 + chi R_f^2 q q' < 0 (m clipped to 0; q q' the loop's measured signal, ideal or
+    the detector's)."""
     from .models import rigid
 
     names = set(variables) if variables is not None else set(SERIES_VARIABLES)
@@ -82,7 +83,12 @@ def rigid_observables(
     out["omega3"] = (pi[:, 0] / rotor.inertia) @ rotor.long_axis
     if fb.active:
         chi = fb.strength_at(times)
-        c0 = rigid.product_vector(rotor, R, fb.signal)
+        if fb.detector != "ideal":  # the calibrated detector's q q' = (h / I) . pi (Eq. D4)
+            from .feedback.rigid_detector import rigid_detector_signal
+
+            c0 = rigid_detector_signal(R, np.array(fb.detector_form))[1] / rotor.inertia
+        else:
+            c0 = rigid.product_vector(rotor, R, fb.signal)
         s = 1.0 + chi[None, :] * rotor.feedback_length**2 * np.sum(c0 * pi, axis=-1)
         out["clip_count"] = np.sum(s < 0.0, axis=1).astype(np.int64)
     else:

@@ -51,6 +51,21 @@ class FeedbackLaw:
     def has_terms(self) -> bool:  # pragma: no cover - every subclass says
         raise NotImplementedError
 
+    def _check_detector(self, detector: str) -> None:
+        """``detector`` is "ideal" or one that measures the config's signal ("pbs45": py,
+        "split": pz)."""
+        allowed = {"ideal": None, "pbs45": "py", "split": "pz"}
+        if detector not in allowed:
+            raise ValueError(
+                f"feedback detector must be one of {', '.join(allowed)}; got {detector!r}"
+            )
+        need = allowed[detector]
+        if need is not None and self.signal not in (need, "none"):
+            raise ValueError(
+                f"feedback detector {detector!r} measures {need}; "
+                f"use signal = {need!r} (got {self.signal!r})"
+            )
+
     def _check_law(self) -> None:
         """The checks of the shared fields (ValueError naming the field and value)."""
         if not (math.isfinite(self.strength) and self.strength >= 0):
@@ -122,17 +137,7 @@ class Feedback(FeedbackLaw):
     clip_modulation: bool = True
 
     def __post_init__(self) -> None:
-        allowed = {"ideal": None, "pbs45": "py", "split": "pz"}
-        if self.detector not in allowed:
-            raise ValueError(
-                f"feedback detector must be one of {', '.join(allowed)}; got {self.detector!r}"
-            )
-        need = allowed[self.detector]
-        if need is not None and self.signal not in (need, "none"):
-            raise ValueError(
-                f"feedback detector {self.detector!r} measures {need}; "
-                f"use signal = {need!r} (got {self.signal!r})"
-            )
+        self._check_detector(self.detector)
         if self.signal not in SIGNALS:
             raise ValueError(
                 f"feedback signal must be one of {', '.join(SIGNALS)}; got {self.signal!r}"

@@ -24,6 +24,7 @@ import math
 import numpy as np
 import scipy.constants as sc
 
+from ..feedback.rigid_detector import FORM_SIZE
 from ..models.rigid import (
     RIGID_TERMS,
     RigidFeedback,
@@ -329,6 +330,13 @@ def rigid_kernel_parameters(
     psd = fb.detection_noise if lab else 0.0
     det_sigma = math.sqrt(psd / (2.0 * dt)) if psd > 0 else 0.0
     delay_steps = delay_in_steps(fb.delay if lab else 0.0, dt, method.min_delay_steps())
+    has_detector = lab and fb.detector != "ideal"
+    if has_detector and fb.detector_form is None:
+        raise ValueError(
+            f"feedback detector {fb.detector!r} needs its detector_form "
+            "(nanorotor.feedback.rigid_detector.rigid_detector_form; a config sets it)"
+        )
+    detector = np.array(fb.detector_form, dtype=np.float64) if has_detector else np.zeros(FORM_SIZE)
 
     def ou(h):
         if not nz.gas:
@@ -371,6 +379,8 @@ def rigid_kernel_parameters(
         shot_half=rigid_shot_parameters(0.5 * dt, rotor, nz.wavelength),
         det_sigma=det_sigma,
         delay=delay_steps,
+        detector=detector,
+        has_detector=has_detector,
     )
 
 
@@ -468,7 +478,7 @@ def integrate_rigid_fast(
         numba.set_num_threads(max(1, min(int(workers), numba.config.NUMBA_NUM_THREADS)))
     # compile-time gates (None prunes a feature's code before numba types the kernel)
     noisy = True if params.noise else None
-    lab = True if (params.det_sigma > 0 or params.delay > 0) else None
+    lab = True if (params.det_sigma > 0 or params.delay > 0 or params.has_detector) else None
     rigid_kernel(q0, pi0, rng_state, out_q, out_pi, params, noisy, lab)
     if not math.isfinite(float(np.sum(out_pi))):
         raise RuntimeError("rigid fast integration produced non-finite values")

@@ -56,6 +56,12 @@ def make_rhs(
     values_list = [float(v) for v in values]
     R2 = rotor.feedback_length**2
     m_lo, m_hi = fb.clip_bounds()
+    coef = None
+    if active and fb.detector != "ideal":
+        from ..feedback.rigid_detector import rigid_detector_signal
+
+        coef = np.array(fb.detector_form, dtype=float)
+        use_py = use_pz = False  # the detector measures the signal instead
 
     def f(t: float, y: np.ndarray) -> np.ndarray:
         w, x, yq, z, p1, p2, p3 = y.tolist()
@@ -108,6 +114,10 @@ def make_rhs(
                 my = r10 * e2[0] + r11 * e2[1] + r12 * e2[2]
                 mz = r20 * e2[0] + r21 * e2[1] + r22 * e2[2]
                 qq += mz * (ox * my - oy * mx)
+            if coef is not None:  # the calibrated detector's q q' = h . Omega (Eq. D4)
+                rows = np.array([[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
+                _, h = rigid_detector_signal(rows, coef)
+                qq = float(h[0] * o1 + h[1] * o2 + h[2] * o3)
             i = 0
             while i + 1 < len(times_list) and times_list[i + 1] <= t:
                 i += 1

@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from ..feedback.rigid_detector import detector_rate_vector
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 from .history import delayed_weights, history_rows
 from .rigid_exact import free_rotation, free_rotation_block
@@ -89,6 +90,8 @@ class RigidKernelParameters(NamedTuple):
     shot_half: np.ndarray  #: the same over dt / 2
     det_sigma: float  #: standard deviation of the detection noise on q q' per step (1/s)
     delay: float  #: feedback delay in steps (0: none)
+    detector: np.ndarray  #: the calibrated detector's coefficients (rigid_detector), or zeros
+    has_detector: bool  #: the loop measures the detector's signal, not the ideal one
 
 
 # --------------------------------------------------------------------------------------------
@@ -276,16 +279,12 @@ def _feedback_vector(u0, u1, u2, v0, v1, v2, r0, r1, r2, e1, e2, wt, inv_i):
 
 
 @njit(cache=True, fastmath=_FMV, inline="always")
-def _feedback_kick(
-    u, v, r, tx, ty, tz, ax, ay, az, e1, e2, wt, inv_i, chir2, tk, m_lo, m_hi, bnd, shift
-):
+def _feedback_kick(cx, cy, cz, tx, ty, tz, ax, ay, az, chir2, tk, m_lo, m_hi, bnd, shift):
     """The series kick of one lane with feedback: (F, need, s0, kappa), pi -> pi + tau_b F
-    (F = tk s0 (1 + x/2 + ...), x = kappa tk, clipped where s0 is outside the bounds); need:
-    the lane is redone by kick_exact (|x| >= 1e-2, or a bound is touched when bnd). ``shift``:
-    chi R_f^2 times the step's detection noise on the measured q q' (0 without)."""
-    cx, cy, cz = _feedback_vector(
-        u[0], u[1], u[2], v[0], v[1], v[2], r[0], r[1], r[2], e1, e2, wt, inv_i
-    )
+    (F = tk s0 (1 + x/2 + ...), x = kappa tk, clipped where s0 is outside the bounds), c0 =
+    (cx, cy, cz) the measured signal's vector (q q' = c0 . pi); need: the lane is redone by
+    kick_exact (|x| >= 1e-2, or a bound is touched when bnd). ``shift``: chi R_f^2 times the
+    step's detection noise on the measured q q' (0 without)."""
     s0 = 1.0 + chir2 * (cx * ax + cy * ay + cz * az) + shift
     kp = chir2 * (cx * tx + cy * ty + cz * tz)
     xx = kp * tk
@@ -419,10 +418,13 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
     step-start history, so the modulation is constant during each kick (pi += m tau_b tk);
     before the first delayed sample exists the laser is unmodulated.
 
+    p.has_detector: the loop measures the calibrated pbs45/split detector signal
+    (nanorotor.feedback.rigid_detector, coefficients p.detector) instead of the ideal one.
+
     noisy, lab: compile-time gates, None or True, as .kernel's: None removes the code of the
-    gas/shot noise (noisy) or of the detection noise and delay (lab) before numba types the
-    kernel, so each feature set compiles only what it uses; the arithmetic of every path is
-    unchanged."""
+    gas/shot noise (noisy) or of the detection noise, delay and detector (lab) before numba
+    types the kernel, so each feature set compiles only what it uses; the arithmetic of every
+    path is unchanged."""
     # parameters as tuples of scalars (loop invariants: no reloads inside the lane loops)
     inv_i = (p.inv_i[0], p.inv_i[1], p.inv_i[2])
     aa = p.alpha
@@ -470,6 +472,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
     delay = p.delay
     use_det = det_sigma > 0.0
     use_delay = delay > 0.0
+    dcoef = p.detector
+    detq = p.has_detector
     bounded = m_lo > 0.0 or m_hi < math.inf
     N = q0.shape[0]
     W = _LANES
@@ -567,9 +571,15 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                     hrow = step % nhist
                     for l in range(W):
                         u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
-                        cx, cy, cz = _feedback_vector(
-                            u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
-                        )
+                        if detq:
+                            h0, h1, h2 = detector_rate_vector(
+                                u0, u1, u2, v0, v1, v2, r0, r1, r2_, dcoef
+                            )
+                            cx, cy, cz = inv_i[0] * h0, inv_i[1] * h1, inv_i[2] * h2
+                        else:
+                            cx, cy, cz = _feedback_vector(
+                                u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
+                            )
                         hist[hrow, l] = cx * px[l] + cy * py[l] + cz * pz[l] + eta[l]
                 for sub in range(ns + 1):
                     if sub < ns:
@@ -665,20 +675,25 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                             ax = px[l]
                             ay = py[l]
                             az = pz[l]
+                            if lab is not None and detq:
+                                h0, h1, h2 = detector_rate_vector(
+                                    u0, u1, u2, v0, v1, v2, r0, r1, r2_, dcoef
+                                )
+                                cx, cy, cz = inv_i[0] * h0, inv_i[1] * h1, inv_i[2] * h2
+                            else:
+                                cx, cy, cz = _feedback_vector(
+                                    u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
+                                )
                             f, need, s0, kp = _feedback_kick(
-                                (u0, u1, u2),
-                                (v0, v1, v2),
-                                (r0, r1, r2_),
+                                cx,
+                                cy,
+                                cz,
                                 tx,
                                 ty,
                                 tz,
                                 ax,
                                 ay,
                                 az,
-                                e1,
-                                e2,
-                                wt,
-                                inv_i,
                                 chir2,
                                 tk,
                                 m_lo,
@@ -706,20 +721,25 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                             ax = px[l]
                             ay = py[l]
                             az = pz[l]
+                            if lab is not None and detq:
+                                h0, h1, h2 = detector_rate_vector(
+                                    u0, u1, u2, v0, v1, v2, r0, r1, r2_, dcoef
+                                )
+                                cx, cy, cz = inv_i[0] * h0, inv_i[1] * h1, inv_i[2] * h2
+                            else:
+                                cx, cy, cz = _feedback_vector(
+                                    u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
+                                )
                             f, need, s0, kp = _feedback_kick(
-                                (u0, u1, u2),
-                                (v0, v1, v2),
-                                (r0, r1, r2_),
+                                cx,
+                                cy,
+                                cz,
                                 tx,
                                 ty,
                                 tz,
                                 ax,
                                 ay,
                                 az,
-                                e1,
-                                e2,
-                                wt,
-                                inv_i,
                                 chir2,
                                 tk,
                                 m_lo,

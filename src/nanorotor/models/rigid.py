@@ -242,12 +242,20 @@ class RigidFeedback(FeedbackLaw):
     m >= 0, or no bound with ``clip_modulation=False``). ``detection_noise``: one-sided PSD
     (s^-2/Hz) of white noise on the measured q q' (held over a step); ``delay`` (s): the
     modulation uses the signal measured that long before (the laser unmodulated until then).
+    ``detector``: "ideal" (q from the orientation) or "pbs45" (signal py) / "split" (pz), whose
+    calibrated signal (nanorotor.feedback.rigid_detector, coefficients ``detector_form``,
+    set by the config from the body and the trap) the loop then measures.
     """
 
     clip_modulation: bool = True
+    detector: str = "ideal"
+    detector_form: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         parse_rigid_signal(self.signal)
+        self._check_detector(self.detector)
+        if self.detector != "ideal" and self.detector_form is not None:
+            object.__setattr__(self, "detector_form", tuple(float(c) for c in self.detector_form))
         object.__setattr__(self, "schedule", tuple((float(t), float(s)) for t, s in self.schedule))
         self._check_law()
 
