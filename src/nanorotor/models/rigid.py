@@ -29,6 +29,7 @@ docs/rigid_body.md; PHYSICS.md Sec. 10 states the physics. Conventions:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from itertools import permutations
@@ -420,16 +421,25 @@ class RigidRotor:
         """alpha (3x3, C m^2/V), body frame."""
         return np.array(self.polarizability)
 
-    @property
-    def _eig(self) -> tuple[np.ndarray, np.ndarray]:
+    @functools.cached_property
+    def _principal(self) -> tuple[np.ndarray, np.ndarray]:
+        """The eigendecomposition of alpha, computed once per rotor (read-only arrays): the
+        per-step routes (the SDE reference) ask for the axes at every right-hand side."""
         w, v = np.linalg.eigh(self.polarizability_tensor)  # ascending
-        w, v = w[::-1], v[:, ::-1].copy()
+        w, v = w[::-1].copy(), v[:, ::-1].copy()
         for k in range(3):  # deterministic signs: the largest component positive
             j = int(np.argmax(np.abs(v[:, k])))
             if v[j, k] < 0:
                 v[:, k] = -v[:, k]
         v[:, 2] = np.cross(v[:, 0], v[:, 1])  # right-handed (e1, e2, e1 x e2)
+        w.flags.writeable = False
+        v.flags.writeable = False
         return w, v
+
+    @property
+    def _eig(self) -> tuple[np.ndarray, np.ndarray]:
+        w, v = self._principal
+        return w.copy(), v.copy()
 
     @property
     def principal_polarizabilities(self) -> tuple[float, float, float]:

@@ -119,13 +119,18 @@ def shot_noise_constant(wavelength: float) -> float:
 
 
 def rigid_shot_matrix(alpha: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """M(u) = -[alpha u]_x + alpha [u]_x (3x3): column b is e_b x (alpha u) - alpha (e_b x u), the
-    change of the body-frame dipole alpha u under a rotation about body axis b (the field fixed in
-    the lab)."""
+    """M(u) = -[alpha u]_x + alpha [u]_x (3x3; (..., 3, 3) for vectors u (..., 3)): column b is
+    e_b x (alpha u) - alpha (e_b x u), the change of the body-frame dipole alpha u under a
+    rotation about body axis b (the field fixed in the lab)."""
     alpha = np.asarray(alpha, dtype=float)
     u = np.asarray(u, dtype=float)
-    cols = [np.cross(e, alpha @ u) - alpha @ np.cross(e, u) for e in np.eye(3)]
-    return np.stack(cols, axis=1)
+
+    def times_alpha(v):  # alpha v for vectors (..., 3), bitwise alpha @ v for one vector
+        return (alpha @ v[..., None])[..., 0]
+
+    au = times_alpha(u)
+    cols = [np.cross(e, au) - times_alpha(np.cross(e, u)) for e in np.eye(3)]
+    return np.stack(cols, axis=-1)
 
 
 def rigid_shot_noise_diffusion(
@@ -133,7 +138,8 @@ def rigid_shot_noise_diffusion(
 ) -> np.ndarray:
     """The shot-noise diffusion D (3x3, kg^2 m^4 s^-3) of ``rotor`` (a RigidRotor) at orientation
     R (default: the equilibrium), in the body frame (``frame="body"``, about the body axes) or the
-    lab frame (``"lab"``, R D_body R^T)."""
+    lab frame (``"lab"``, R D_body R^T). R may be a stack (..., 3, 3) of orientations (the SDE
+    reference route, one per trajectory); D is then (..., 3, 3)."""
     from ..models.rigid import equilibrium_rotations
 
     if R is None:
@@ -143,15 +149,19 @@ def rigid_shot_noise_diffusion(
         raise ValueError(f"frame must be 'body' or 'lab', got {frame!r}")
     alpha = rotor.polarizability_tensor
     th = rotor.ellipticity
-    u, v = R[0], R[1]  # body components of lab x, y
+    u, v = R[..., 0, :], R[..., 1, :]  # body components of lab x, y
     Mu, Mv = rigid_shot_matrix(alpha, u), rigid_shot_matrix(alpha, v)
+
+    def t(M):
+        return np.swapaxes(M, -1, -2)
+
     D = (
         shot_noise_constant(wavelength)
         * rotor.field_amplitude**2
-        * (math.cos(th) ** 2 * Mu.T @ Mu + math.sin(th) ** 2 * Mv.T @ Mv)
+        * (math.cos(th) ** 2 * t(Mu) @ Mu + math.sin(th) ** 2 * t(Mv) @ Mv)
     )
-    D = 0.5 * (D + D.T)
-    return D if frame == "body" else R @ D @ R.T
+    D = 0.5 * (D + t(D))
+    return D if frame == "body" else R @ D @ t(R)
 
 
 def rigid_shot_noise_heating_rate(rotor, wavelength: float, R: np.ndarray | None = None) -> float:
