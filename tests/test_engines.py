@@ -88,10 +88,6 @@ def test_the_default_engine_stays_out_of_the_resolved_config():
             },
             ["run.engine = 'general'", "trap.angular_frequency with noise.shot_noise"],
         ),
-        (
-            {"run": {"engine": "general", "method": "reference"}, "noise": {"shot_noise": True}},
-            ["run.engine = 'general'", "SDE reference", "noiseless"],
-        ),
     ],
 )
 def test_a_forced_engine_is_refused_with_the_reason(data, words):

@@ -272,14 +272,6 @@ BAD = [
     ),
     (
         {
-            "particle": TABLE_BODY,
-            "environment": {"pressure": "1e-3 Torr", "rotational_damping": [1, 1, 1]},
-            "run": {"method": "reference"},
-        },
-        ["run.method = 'reference'", "noiseless"],
-    ),
-    (
-        {
             "particle": {"shape": "ellipsoid", "semi_axes": ["150 nm", "90 nm", "60 nm"]},
             "environment": {"pressure": "760 Torr"},
         },

@@ -132,15 +132,6 @@ FEATURES: tuple[Feature, ...] = (
         _traces,
     ),
     Feature(
-        "run.method = 'reference' with gas or shot noise (the SDE reference)",
-        True,
-        False,
-        "the general body's reference route (DOP853) is noiseless",
-        lambda c: (
-            c.run.method == "reference" and (c.environment.pressure > 0 or c.noise.shot_noise)
-        ),
-    ),
-    Feature(
         "trap.angular_frequency with noise.shot_noise",
         True,
         False,

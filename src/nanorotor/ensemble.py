@@ -162,7 +162,11 @@ def integrate_rigid_states(
     idx = np.arange(len(q0)) if indices is None else np.atleast_1d(indices)
     noisy = system.environment.active
     detected = system.feedback.active and system.feedback.detection_noise > 0
-    if config.run.method == "reference":  # noiseless (the config refuses noise here)
+    if config.run.method == "reference":  # (detection noise and delay: the config refuses)
+        if noisy:  # RK4 + Gaussian increments (the SDE reference)
+            from .integrators.reference_rigid_sde import integrate_rigid_sde
+
+            return integrate_rigid_sde(system, q0, pi0, times, seed=config.run.seed, indices=idx)
         from .integrators.reference_rigid import integrate_rigid
 
         return integrate_rigid(system.rotor, q0, pi0, times, system.feedback)
