@@ -73,13 +73,15 @@ def _se(x, axis=0):
         rg.RigidFeedback("xi+eta+zeta", 1e9, ((1.1e-6, 1e10),)),
         rg.RigidFeedback("py+pz", 3e9, max_modulation=0.2),
         rg.RigidFeedback("zeta", 1e10),
+        rg.RigidFeedback("xi+eta", 3e10, clip_modulation=False),
         rg.RigidFeedback(),
     ],
-    ids=["schedule", "clipped", "zeta", "none"],
+    ids=["schedule", "clipped", "zeta", "unclipped", "none"],
 )
 def test_drift_is_the_models_rhs_plus_damping(feedback):
     """rigid_drift on a batch equals models.rigid.rhs state by state (to 1e-13 of its scale),
-    with -Gamma_k pi_k added; the clipped case has states on both sides of the clip."""
+    with -Gamma_k pi_k added; the clipped case has states on both sides of the clip, the
+    unclipped one (clip_modulation = False) states with m < 0."""
     rotor = _system(tilted=True).rotor
     rng = np.random.default_rng(4)
     q = rng.normal(size=(40, 4))  # not normalised: q' is linear in q, R from q/|q|
@@ -92,6 +94,10 @@ def test_drift_is_the_models_rhs_plus_damping(feedback):
         want[:, 4:] -= gamma * pi
         assert np.max(np.abs(dq - want[:, :4])) < 1e-13 * np.max(np.abs(want[:, :4]))
         assert np.max(np.abs(dpi - want[:, 4:])) < 1e-13 * np.max(np.abs(want[:, 4:]))
+    if not feedback.clip_modulation:
+        R = rg.rotation_matrix(q)
+        m = rg.modulation(rotor, R, pi, feedback.signal, 3e10, feedback.clip_bounds())
+        assert np.any(m < 0) and np.any(m > 0)
     if feedback.max_modulation is not None:
         R = rg.rotation_matrix(q)
         m = rg.modulation(rotor, R, pi, feedback.signal, 3e9, feedback.clip_bounds())
