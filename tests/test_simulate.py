@@ -194,3 +194,35 @@ def test_sweep_refuses_two_tables_and_unknown_keys(client):
         nanorotor.sweep({**SMALL, "sweep": {"trap.ellipticity": [0.1]}}, spec=SPEC, client=client)
     with pytest.raises(SweepError, match="trap.elipticity"):
         nanorotor.sweep(SMALL, spec={"trap.elipticity": [0.1]}, client=client)
+
+
+RIGID = {
+    "shape": "rigid",
+    "mass": "2.06e-17 kg",
+    "moments_of_inertia": [1.0e-31, 0.8e-31, 0.3e-31],
+    "polarizability": [3.0e-32, 3.3e-32, 4.3e-32],
+    "feedback_length": "85 nm",
+}
+
+
+@pytest.mark.parametrize(
+    "data",
+    [
+        {},
+        {"particle": RIGID},
+        {"particle": RIGID, "trap": {"field_amplitude": "1.4e7 V/m", "ellipticity": 0.3}},
+        {"particle": {"shape": "ellipsoid", "semi_axes": ["150 nm", "90 nm", "60 nm"]}},
+        {"trap": {"angular_frequency": 2e6}},
+    ],
+    ids=["defaults", "rigid", "rigid with E0", "ellipsoid", "omega"],
+)
+def test_the_resolved_config_parses_back_to_itself(data):
+    """A Config (or its resolved dict) handed back to simulate is the same config: the dump
+    leaves out the defaults that the checks refuse where they do not apply (a rigid body's
+    material, the laser's power and aperture beside field_amplitude)."""
+    cfg = nanorotor.parse_config({**data, "run": {"trajectories": 2, "duration": "20 us"}})
+    again = nanorotor.parse_config(cfg.to_toml_dict())
+    assert again == cfg
+    a = nanorotor.simulate(cfg, progress=False)
+    b = nanorotor.simulate(cfg.to_toml_dict(), progress=False)
+    xr.testing.assert_identical(a, b)

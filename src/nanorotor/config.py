@@ -781,8 +781,18 @@ class Config(_Section):
         return np.arange(self.n_samples) * self.output.sample_interval
 
     def to_toml_dict(self) -> dict:
-        """The resolved config (SI numbers) as a plain dict."""
-        return self.model_dump(mode="json", exclude_none=True)
+        """The resolved config (SI numbers) as a plain dict; parsing it again gives this config
+        (the defaults that the checks refuse where they do not apply are left out: a ``rigid``
+        body's density and refractive index, the laser's power and aperture beside
+        ``trap.field_amplitude``)."""
+        data = self.model_dump(mode="json", exclude_none=True)
+        if self.particle.shape == "rigid":
+            for key in _MATERIAL:
+                data["particle"].pop(key, None)
+        if self.trap.field_amplitude is not None:
+            data["trap"].pop("power", None)
+            data["trap"].pop("numerical_aperture", None)
+        return data
 
 
 _MISSING = object()

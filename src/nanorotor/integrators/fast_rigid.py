@@ -35,14 +35,15 @@ from ..models.rigid import (
 )
 from ..noise.rigid_noise import RigidNoise, rigid_ou_parameters, rigid_shot_parameters
 from .compositions import Composition, composition
-from .history import delay_in_steps, steps_per_period_for_delay
 from .step_rule import (
     RATE_STEP_EXACT,
     RATE_STEP_SPLIT,
     choose_step,
+    delay_in_steps,
     rate_bound,
     rate_limited_steps,
     steps_per_period_for,
+    steps_per_period_for_delay,
     thermal_energy_bound,
 )
 

@@ -6,7 +6,8 @@ interpolation through the rows i1 - 1, i1, i1 + 1, i1 + 2 around the wanted time
 pos = step + offset - tau/dt (in steps; offset: the kick's time within the step,
 :meth:`Composition.kick_offsets`). It needs no future row as long as tau/dt is at least the
 composition's :meth:`~nanorotor.integrators.compositions.Composition.min_delay_steps`
-(:func:`delay_in_steps` refuses less); before the first delayed sample exists (i1 < 1) the
+(.step_rule.delay_in_steps refuses less, .step_rule.steps_per_period_for_delay refines the
+default step to it); before the first delayed sample exists (i1 < 1) the
 laser is unmodulated. The two kernels (.kernel, .rigid_kernel) call the same compiled function.
 """
 
@@ -18,31 +19,7 @@ from numba import njit
 
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 
-__all__ = ["delay_in_steps", "delayed_weights", "history_rows", "steps_per_period_for_delay"]
-
-
-def delay_in_steps(delay: float, dt: float, min_steps: float) -> float:
-    """tau / dt (steps) of a feedback delay ``delay`` (s) at step ``dt`` (s); ValueError when it
-    is positive but shorter than ``min_steps`` (the composition's min_delay_steps)."""
-    steps = delay / dt
-    if delay > 0 and steps < min_steps:
-        raise ValueError(
-            f"feedback delay {delay:.3g} s is shorter than {min_steps:.2f} integration steps "
-            f"({min_steps * dt:.3g} s), the least the delayed-signal interpolation supports; "
-            "use 0 or a longer delay"
-        )
-    return steps
-
-
-def steps_per_period_for_delay(
-    steps_per_period: float, period: float, delay: float, min_steps: float
-) -> float:
-    """The steps per period, raised (to an integer) where a delay ``delay`` (s) would span
-    fewer than ``min_steps`` steps of a libration ``period`` (s); unchanged without delay."""
-    if delay <= 0:
-        return steps_per_period
-    need = min_steps * period / delay
-    return max(steps_per_period, math.ceil(need * (1.0 + 1e-9)))
+__all__ = ["delayed_weights", "history_rows"]
 
 
 @njit(cache=True, inline="always")

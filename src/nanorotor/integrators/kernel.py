@@ -32,9 +32,10 @@ from . import compile_target  # noqa: F401  (numba's CPU target, before any comp
 from .compositions import Composition
 from .compositions import composition as _composition
 from .flows import SERIES_P2, drift, kick_exact, kick_series, rotate_series
-from .history import delay_in_steps, delayed_weights, history_rows
+from .history import delayed_weights, history_rows
 from .noise_step import noise_step, ou_parameters, shot_parameters
 from .rng import normal
+from .step_rule import delay_in_steps
 
 __all__ = ["KernelParameters", "integrate_ensemble"]
 

@@ -49,6 +49,8 @@ __all__ = [
     "choose_step",
     "feedback_depth",
     "default_steps_per_period",
+    "delay_in_steps",
+    "steps_per_period_for_delay",
     "RATE_STEP_SPLIT",
     "RATE_STEP_EXACT",
     "THERMAL_TAIL",
@@ -118,8 +120,6 @@ def default_steps_per_period(system: System, composition: Composition = DEFAULT_
     """The default steps per libration period of the fast engine for this system: set by the
     feedback depth (:func:`steps_per_period_for`), and, with a feedback delay, at least enough
     steps that the delay spans the history the composition's interpolation needs."""
-    from .history import steps_per_period_for_delay
-
     spp = steps_per_period_for(feedback_depth(system))
     fb = system.feedback
     if fb.active:
@@ -163,3 +163,27 @@ def rate_limited_steps(
     if need <= steps_per_period:
         return steps_per_period
     return float(min(4 * MAX_DEFAULT_STEPS, math.ceil(need * (1.0 + 1e-12))))
+
+
+def delay_in_steps(delay: float, dt: float, min_steps: float) -> float:
+    """tau / dt (steps) of a feedback delay ``delay`` (s) at step ``dt`` (s); ValueError when it
+    is positive but shorter than ``min_steps`` (the composition's min_delay_steps)."""
+    steps = delay / dt
+    if delay > 0 and steps < min_steps:
+        raise ValueError(
+            f"feedback delay {delay:.3g} s is shorter than {min_steps:.2f} integration steps "
+            f"({min_steps * dt:.3g} s), the least the delayed-signal interpolation supports; "
+            "use 0 or a longer delay"
+        )
+    return steps
+
+
+def steps_per_period_for_delay(
+    steps_per_period: float, period: float, delay: float, min_steps: float
+) -> float:
+    """The steps per period, raised (to an integer) where a delay ``delay`` (s) would span
+    fewer than ``min_steps`` steps of a libration ``period`` (s); unchanged without delay."""
+    if delay <= 0:
+        return steps_per_period
+    need = min_steps * period / delay
+    return max(steps_per_period, math.ceil(need * (1.0 + 1e-9)))
