@@ -400,8 +400,13 @@ def info(
     """Print every derived quantity of a config."""
     cfg = _load(config)
     q = derived_quantities(cfg)
+    from .modes import MODE_COLUMNS, MODE_UNITS, config_modes  # the confined modes (docs/modes.md)
+
+    modes = [m.as_info() for m in config_modes(cfg)]
     if as_json:
-        print(json.dumps({k: {"value": v, "unit": u} for k, (v, u) in q.items()}, indent=1))
+        entries = {k: {"value": v, "unit": u} for k, (v, u) in q.items()}
+        entries["modes"] = {"value": modes, "unit": MODE_UNITS}
+        print(json.dumps(entries, indent=1))
         return
     from rich.table import Table
 
@@ -412,6 +417,12 @@ def info(
     for k, (v, u) in q.items():
         table.add_row(k, _shown(v), u)
     out.print(table)
+    mt = Table(title="confined libration modes (docs/modes.md)")
+    for _, header in MODE_COLUMNS:
+        mt.add_column(header, justify="right")
+    for m in modes:
+        mt.add_row(*(_shown(m[key]) for key, _ in MODE_COLUMNS))
+    out.print(mt)
 
 
 @app.command()

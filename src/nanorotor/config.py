@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from .rigid_system import RigidSystem
 from .trap import Trap
 from .units import to_si
-from .variables import SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES
+from .variables import REDUCIBLE_COMPONENT_VARIABLES, SERIES_VARIABLES, SYMMETRIC_TOP_VARIABLES
 
 __all__ = [
     "Config",
@@ -489,9 +489,10 @@ OUTPUT_VARIABLES = SERIES_VARIABLES
 
 #: what ``variables`` may name: the series of the results contract and the detector traces
 #: (nanorotor.outputs.detector.DETECTOR_SIGNALS); ``statistics``, ``final`` and ``psd`` take
-#: the series of one value per sample (not quaternion, mode_energy) and the traces
+#: the series of one value per sample (not quaternion, mode_energy), occupation (per mode) and
+#: the traces
 WRITABLE_VARIABLES = (*OUTPUT_VARIABLES, "p45", "px")
-REDUCIBLE_VARIABLES = (*SYMMETRIC_TOP_VARIABLES, "p45", "px")
+REDUCIBLE_VARIABLES = (*SYMMETRIC_TOP_VARIABLES, *REDUCIBLE_COMPONENT_VARIABLES, "p45", "px")
 PRECISIONS = ("float64", "float32")
 
 

@@ -47,10 +47,14 @@ class Feature:
         return self.symmetric if engine == "symmetric" else self.general
 
 
-def _traces(cfg: Config) -> bool:
+def _named(cfg: Config) -> set[str]:
+    """Every variable the config's [output] names (written or reduced)."""
     out = cfg.output
-    named = {*out.variables, *(out.statistics or ()), *(out.final or ()), *(out.psd or ())}
-    return bool({"p45", "px"} & named)
+    return {*out.variables, *(out.statistics or ()), *(out.final or ()), *(out.psd or ())}
+
+
+def _traces(cfg: Config) -> bool:
+    return bool({"p45", "px"} & _named(cfg))
 
 
 def _axis_along_z(cfg: Config) -> bool:
@@ -85,11 +89,16 @@ FEATURES: tuple[Feature, ...] = (
         lambda c: c.feedback.signal not in _symmetric_signals(),
     ),
     Feature(
-        "output.variables 'quaternion' or 'mode_energy'",
+        "output.variables 'quaternion' or 'mode_energy', output 'occupation' (variables, "
+        "statistics, final or psd)",
         False,
         True,
-        "both need the spin angle, which the symmetric engine does not track",
-        lambda c: bool({"quaternion", "mode_energy"} & set(c.output.variables)),
+        "all need the spin angle, which the symmetric engine does not track (the phonons of "
+        "each mode come from its mode energy)",
+        lambda c: (
+            bool({"quaternion", "mode_energy"} & set(c.output.variables))
+            or "occupation" in _named(c)
+        ),
     ),
     Feature(
         "initial.quaternion with the symmetry axis along lab z (beta = 0 or pi)",

@@ -942,6 +942,12 @@ def _write_reduced(f, made: dict, ds, lead: tuple[str, ...], idx: tuple[int, ...
                 v = f.create_variable(c, (c,), data=ds[c].values)
                 for key, val in ds[c].attrs.items():
                     v.attrs[key] = val
+        for name, (c, labels) in COMPONENTS.items():  # a reduced series' components (mode)
+            if c in ds.coords and c not in f.dimensions:
+                f.dimensions[c] = len(labels)
+                data = np.array(labels, dtype=object)
+                v = f.create_variable(c, (c,), data=data, **_string_kw(data))
+                v.attrs["long_name"] = f"components of {name}"
         for name, da in ds.data_vars.items():
             v = f.create_variable(name, lead + da.dims, dtype=np.float64)
             for key, val in da.attrs.items():

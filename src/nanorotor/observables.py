@@ -80,6 +80,11 @@ def rigid_observables(
         out["quaternion"] = np.ascontiguousarray(q)
     if "mode_energy" in names:
         out["mode_energy"] = rigid.mode_energies(rotor, q, pi)
+    if "occupation" in names:  # from the same mode energies (docs/modes.md Eq. M3)
+        from .modes import occupation_from_energy
+
+        energy = out["mode_energy"] if "mode_energy" in out else rigid.mode_energies(rotor, q, pi)
+        out["occupation"] = occupation_from_energy(energy, rigid.libration_modes(rotor)[0])
     out["omega3"] = (pi[:, 0] / rotor.inertia) @ rotor.long_axis
     if fb.active:
         chi = fb.strength_at(times)

@@ -10,6 +10,7 @@ __all__ = [
     "SERIES_VARIABLES",
     "SYMMETRIC_TOP_VARIABLES",
     "RIGID_ONLY_VARIABLES",
+    "REDUCIBLE_COMPONENT_VARIABLES",
     "TRAJECTORY_VARIABLES",
     "VARIABLE_ATTRS",
     "COMPONENTS",
@@ -26,14 +27,17 @@ SYMMETRIC_TOP_VARIABLES: tuple[str, ...] = (
     "tip_z",
 )
 #: variables of general bodies only (the symmetric-top engine does not track the spin angle)
-RIGID_ONLY_VARIABLES: tuple[str, ...] = ("quaternion", "mode_energy")
+RIGID_ONLY_VARIABLES: tuple[str, ...] = ("quaternion", "mode_energy", "occupation")
 #: variables over (trajectory, time[, component]) that ``[output] variables`` may select
 SERIES_VARIABLES: tuple[str, ...] = (*SYMMETRIC_TOP_VARIABLES, *RIGID_ONLY_VARIABLES)
 #: series with a trailing dimension: its name and the coordinate's labels
 COMPONENTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "quaternion": ("component", ("w", "x", "y", "z")),
     "mode_energy": ("mode", ("x", "y", "z")),
+    "occupation": ("mode", ("x", "y", "z")),
 }
+#: series with components that ``statistics``, ``final`` and ``psd`` reduce per component
+REDUCIBLE_COMPONENT_VARIABLES: tuple[str, ...] = ("occupation",)
 #: variables over trajectory, always written
 TRAJECTORY_VARIABLES: tuple[str, ...] = ("omega3", "clip_count")
 
@@ -55,6 +59,11 @@ VARIABLE_ATTRS: dict[str, dict[str, str]] = {
     "mode_energy": {
         "units": "K",
         "long_name": "small-angle energy of the librations about lab x, y, z (Eq. R10')",
+    },
+    "occupation": {
+        "units": "1",
+        "long_name": "phonons n_k = E_k/(hbar omega_k) - 1/2 of the librations about lab x, y, "
+        "z (docs/modes.md Eq. M3; NaN for a free axis)",
     },
     "omega3": {
         "units": "rad/s",

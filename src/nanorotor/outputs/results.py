@@ -12,7 +12,11 @@ once every trajectory is in, gives the Dataset:
 * ``<var>_psd`` over ``frequency`` (Hz), units (variable units)^2/Hz.
 
 Variables: the series of :data:`nanorotor.variables.SERIES_VARIABLES` and the detector
-traces :data:`.detector.DETECTOR_SIGNALS` (W).
+traces :data:`.detector.DETECTOR_SIGNALS` (W). A series with components
+(:data:`nanorotor.variables.REDUCIBLE_COMPONENT_VARIABLES`: ``occupation`` over ``mode``) is
+reduced component by component (partials keyed ``<var>_<label>``) and its results get the
+component dimension last: ``occupation_mean (time, mode)``, ``occupation_quantile (quantile,
+time, mode)``, ``occupation_final (trajectory, mode)``, ``occupation_psd (frequency, mode)``.
 """
 
 from __future__ import annotations
@@ -24,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..system import System
-from ..variables import SERIES_VARIABLES, VARIABLE_ATTRS
+from ..variables import COMPONENTS, REDUCIBLE_COMPONENT_VARIABLES, SERIES_VARIABLES, VARIABLE_ATTRS
 from .detector import (
     DETECTOR_ATTRS,
     DETECTOR_SIGNALS,
@@ -42,7 +46,14 @@ if TYPE_CHECKING:
 
     from ..rigid_system import RigidSystem
 
-__all__ = ["OutputPlan", "ChunkPartials", "output_attrs", "psd_units", "OUTPUT_VARIABLES"]
+__all__ = [
+    "OutputPlan",
+    "ChunkPartials",
+    "components",
+    "output_attrs",
+    "psd_units",
+    "OUTPUT_VARIABLES",
+]
 
 #: variables the reductions accept
 OUTPUT_VARIABLES: tuple[str, ...] = (*SERIES_VARIABLES, *DETECTOR_SIGNALS)
@@ -62,6 +73,24 @@ def output_attrs(name: str) -> dict[str, str]:
 def psd_units(units: str) -> str:
     """Units of a PSD of a quantity in ``units``: "<units>^2/Hz" ("1/Hz" if dimensionless)."""
     return "1/Hz" if units == "1" else f"{units}^2/Hz"
+
+
+def components(name: str) -> tuple[str, tuple[str, ...]] | None:
+    """(dimension, labels) of a variable reduced per component, None for one value a sample."""
+    return COMPONENTS[name] if name in REDUCIBLE_COMPONENT_VARIABLES else None
+
+
+def _width(name: str) -> int:
+    c = components(name)
+    return 1 if c is None else len(c[1])
+
+
+def _keys(name: str) -> list[tuple[str, int | None]]:
+    """The partials' variable keys of ``name`` with the component each takes (None: all)."""
+    c = components(name)
+    if c is None:
+        return [(name, None)]
+    return [(f"{name}_{label}", i) for i, label in enumerate(c[1])]
 
 
 def _names(values: Iterable[str]) -> tuple[str, ...]:
@@ -127,8 +156,9 @@ class OutputPlan:
     def _kinds(self) -> list[tuple[str, type[BlockedPartial], dict[str, float]]]:
         out: list[tuple[str, type[BlockedPartial], dict[str, float]]] = []
         for v in self.statistics:
-            out += [(v, MomentsPartial, {}), (v, QuantilePartial, {})]
-        out += [(v, FinalPartial, {}) for v in self.final]
+            for k, _ in _keys(v):
+                out += [(k, MomentsPartial, {}), (k, QuantilePartial, {})]
+        out += [(k, FinalPartial, {}) for v in self.final for k, _ in _keys(v)]
         if self.psd:
             i0, i1 = self.psd_range
             psd = {
@@ -137,8 +167,12 @@ class OutputPlan:
                 "start": float(i0),
                 "stop": float(i1),
             }
-            out += [(v, PSDPartial, psd) for v in self.psd]
+            out += [(k, PSDPartial, psd) for v in self.psd for k, _ in _keys(v)]
         return out
+
+    def _sources(self) -> dict[str, tuple[str, int | None]]:
+        """Partial key -> (series variable, component index or None)."""
+        return {k: (v, c) for v in self.variables for k, c in _keys(v)}
 
     def series(
         self,
@@ -192,10 +226,18 @@ class OutputPlan:
         (``chunk_result`` output plus detector traces; extra keys are ignored). The series are
         handed over: the partials keep views of them, so they must not be modified after."""
         parts = self.empty()
-        for (v, kind), part in parts.partials.items():
+        sources = self._sources()
+        for (key, kind), part in parts.partials.items():
+            v, c = sources[key]
             if v not in series:
                 raise KeyError(f"chunk has no series {v!r} (needed for {kind})")
             rows = np.asarray(series[v])
+            if c is not None:
+                if rows.ndim != 3 or rows.shape[1:] != (self.n_samples, _width(v)):
+                    raise ValueError(
+                        f"{v}: expected (n, {self.n_samples}, {_width(v)}), got {rows.shape}"
+                    )
+                rows = np.ascontiguousarray(rows[:, :, c])  # a fresh array: handed over
             if rows.ndim != 2 or rows.shape[1] != self.n_samples:
                 raise ValueError(f"{v}: expected (n, {self.n_samples}), got {rows.shape}")
             if kind == FinalPartial.kind:
@@ -224,19 +266,30 @@ class OutputPlan:
                 times, dims="time", attrs={"units": "s", "long_name": "time since the start"}
             )
         }
+
+        def result(v: str, kind: str, field: str) -> tuple[np.ndarray, tuple[str, ...]]:
+            """The field of ``v``'s partial, per component stacked along a last axis (its
+            dimension returned, () for a variable of one value per sample)."""
+            keys = _keys(v)
+            if keys[0][1] is None:
+                return partials[v, kind].result()[field], ()
+            parts = [partials[k, kind].result()[field] for k, _ in keys]
+            return np.stack(parts, axis=-1), (components(v)[0],)
+
         for v in self.statistics:
             attrs = output_attrs(v)
-            m = partials[v, MomentsPartial.kind].result()
-            q = partials[v, QuantilePartial.kind].result()["quantile"]
+            mean, comp = result(v, MomentsPartial.kind, "mean")
+            std, _ = result(v, MomentsPartial.kind, "std")
+            q, _ = result(v, QuantilePartial.kind, "quantile")
             long = attrs.get("long_name", v)
             data[f"{v}_mean"] = xr.DataArray(
-                m["mean"],
-                dims="time",
+                mean,
+                dims=("time", *comp),
                 attrs={**attrs, "long_name": f"mean over trajectories of {long}"},
             )
             data[f"{v}_std"] = xr.DataArray(
-                m["std"],
-                dims="time",
+                std,
+                dims=("time", *comp),
                 attrs={
                     **attrs,
                     "long_name": f"standard deviation (ddof=1) over trajectories of {long}",
@@ -244,7 +297,7 @@ class OutputPlan:
             )
             data[f"{v}_quantile"] = xr.DataArray(
                 q,
-                dims=("quantile", "time"),
+                dims=("quantile", "time", *comp),
                 attrs={**attrs, "long_name": f"quantiles over trajectories of {long} (exact)"},
             )
         if self.statistics:
@@ -253,10 +306,12 @@ class OutputPlan:
             )
         for v in self.final:
             attrs = output_attrs(v)
-            f = partials[v, FinalPartial.kind].result()["final"]
+            f, comp = result(v, FinalPartial.kind, "final")
             long = attrs.get("long_name", v)
             data[f"{v}_final"] = xr.DataArray(
-                f, dims="trajectory", attrs={**attrs, "long_name": f"{long} at the last sample"}
+                f,
+                dims=("trajectory", *comp),
+                attrs={**attrs, "long_name": f"{long} at the last sample"},
             )
         if self.final:
             coords["trajectory"] = xr.DataArray(
@@ -264,10 +319,10 @@ class OutputPlan:
             )
         for v in self.psd:
             attrs = output_attrs(v)
-            r = partials[v, PSDPartial.kind].result()
+            psd, comp = result(v, PSDPartial.kind, "psd")
             data[f"{v}_psd"] = xr.DataArray(
-                r["psd"],
-                dims="frequency",
+                psd,
+                dims=("frequency", *comp),
                 attrs={
                     "units": psd_units(attrs["units"]),
                     "long_name": f"one-sided PSD of {v}, Welch (Hann), mean over trajectories",
@@ -284,14 +339,24 @@ class OutputPlan:
                 dims="frequency",
                 attrs={"units": "Hz", "long_name": "frequency"},
             )
+        for v in self.variables:
+            c = components(v)
+            if c is not None and c[0] not in coords:
+                coords[c[0]] = xr.DataArray(
+                    np.array(c[1]), dims=c[0], attrs={"long_name": f"components of {v}"}
+                )
         return xr.Dataset(data, coords=coords)
 
     # ------------------------------------------------------------------ costs (bytes)
     #: bytes of a partial's bookkeeping arrays (kind, meta, params, lengths), an upper bound
     PARTIAL_OVERHEAD = 256
 
+    def _count(self, names: tuple[str, ...]) -> int:
+        """Reduced series of ``names``, each component counted."""
+        return sum(_width(v) for v in names)
+
     def _n_partials(self) -> int:
-        return 2 * len(self.statistics) + len(self.final) + len(self.psd)
+        return 2 * self._count(self.statistics) + self._count(self.final) + self._count(self.psd)
 
     def _freqs(self) -> int:
         return self.nperseg // 2 + 1 if self.psd else 0
@@ -300,7 +365,8 @@ class OutputPlan:
         """Bytes of the reduced variables in the results file (data and coordinates, no
         headers): per statistics variable 5 S, per final N, per PSD F float64 values."""
         S, N, F = self.n_samples, self.trajectories, self._freqs()
-        data = len(self.statistics) * 5 * S + len(self.final) * N + len(self.psd) * F
+        ns, nf, npsd = self._count(self.statistics), self._count(self.final), self._count(self.psd)
+        data = ns * 5 * S + nf * N + npsd * F
         coords = S + (3 if self.statistics else 0) + (N if self.final else 0) + F
         return 8 * (data + coords)
 
@@ -321,16 +387,16 @@ class OutputPlan:
         moments = full * (2 * S + 1) + edge * S
         quantile = n * S
         psd = full * F + edge * S
-        values = len(self.statistics) * (moments + quantile) + len(self.final) * n
-        values += len(self.psd) * psd
+        values = self._count(self.statistics) * (moments + quantile) + self._count(self.final) * n
+        values += self._count(self.psd) * psd
         return 8 * values + self.PARTIAL_OVERHEAD * self._n_partials()
 
     def merged_bytes(self) -> int:
         """Upper bound of the bytes held once every chunk is merged (before the Dataset is
         made): dominated by the rows of the exact quantiles, N x S x 8 per variable."""
         S, N, F = self.n_samples, self.trajectories, self._freqs()
-        values = len(self.statistics) * (2 * S + 1 + N * S) + len(self.final) * N
-        values += len(self.psd) * F
+        values = self._count(self.statistics) * (2 * S + 1 + N * S) + self._count(self.final) * N
+        values += self._count(self.psd) * F
         return 8 * values + self.PARTIAL_OVERHEAD * self._n_partials()
 
 
