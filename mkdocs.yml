@@ -35,6 +35,7 @@ nav:
   - Bodies from their geometry: bodies.md
   - The general rigid body: rigid_body.md
   - Small-angle model: small_angle.md
+  - Libration modes in phonons: modes.md
   - Outputs: outputs.md
   - Plotting results: plotting.md
   - Reliability: reliability.md

@@ -63,7 +63,9 @@ def rigid_observables(
     The symmetric top's variables are defined through the long axis n = R e1 (e1 the axis of
     the largest polarizability): alpha, beta its polar angles, p_y = n_x n_y, p_z = n_x n_z,
     tip_y = n_y, tip_z = n_z; energy is eps of Eq. (R7) (docs/rigid_body.md); ``quaternion``
-    the orientation (w, x, y, z). Over trajectory: ``omega3`` the initial body angular velocity
+    the orientation (w, x, y, z); ``mode_energy`` the small-angle energies of the librations
+    about lab x, y, z (K) and ``occupation`` their phonons E_k/(hbar omega_k) - 1/2 (NaN for a
+    free axis; docs/modes.md). Over trajectory: ``omega3`` the initial body angular velocity
     along e1 (conserved only for a symmetric top about e1) and ``clip_count`` the samples at
     which 1 + chi R_f^2 q q' < 0 (m clipped to 0; q q' the loop's measured signal, ideal or
     the detector's)."""
