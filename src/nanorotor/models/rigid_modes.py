@@ -1,0 +1,348 @@
+"""Small-angle theory and thermal states of a general rigid body (docs/rigid_body.md Eqs.
+R8-R11): the equilibria, the potential's Hessian and the lab inertia there, the libration modes
+about lab x, y, z (frequencies and shapes), the linearised dynamics with spin, the mode energies of
+a state, and canonical sampling. Pure numpy, SI units (energies in K where stated). Part of the
+general body's model (re-exported by nanorotor.models.rigid).
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import permutations
+
+import numpy as np
+from scipy import constants as sc
+
+from ..streams import initial_generator
+from .quaternions import rotation_matrix
+from .rigid import RigidRotor, lab_polarizability, potential_excess
+
+__all__ = [
+    "equilibrium_rotations",
+    "potential_hessian",
+    "lab_inertia",
+    "libration_frequencies",
+    "libration_modes",
+    "closed_form_libration_frequencies",
+    "linearised_matrix",
+    "normal_mode_frequencies",
+    "small_rotation",
+    "mode_energies",
+    "FREE_AXIS_RATIO",
+    "thermal_states",
+    "canonical_mean_potential",
+]
+
+
+# --------------------------------------------------------------------------------------------
+# Small-angle theory
+# --------------------------------------------------------------------------------------------
+
+_GENERATORS = np.array(
+    [
+        [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+        [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]],
+        [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+    ]
+)  # [e_x]_x, [e_y]_x, [e_z]_x
+
+
+#: the rotations by pi about lab x, y, z (and 1): the symmetries of U that map equilibria
+_FLIPS = np.array(
+    [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]
+)
+
+
+def equilibrium_rotations(rotor: RigidRotor) -> np.ndarray:
+    """The four minima of U (4, 3, 3) for 0 <= th < pi/4 (Eq. R8): R0 = E^T (e1 -> x, e2 -> y,
+    e1 x e2 -> z) and its images under the rotations by pi about lab x, y, z (the potential's
+    symmetry: e1 -> +-x, e2 -> +-y). For a degenerate alpha there are more (a continuum)."""
+    R0 = rotor.polarizability_axes.T
+    return np.array([f @ R0 for f in _FLIPS])
+
+
+def potential_hessian(rotor: RigidRotor, R: np.ndarray | None = None) -> np.ndarray:
+    """K_ij = d^2 U(exp([phi]_x) R) / d phi_i d phi_j at phi = 0 (3x3, J/rad^2): the Hessian of U
+    with respect to small lab-frame rotations phi (Eq. R9), at R (default: the equilibrium).
+
+    With A = alpha_lab, G_i = [e_i]_x and X = [phi]_x, exp(X) A exp(-X) = A + [X, A]
+    + 1/2 [X, [X, A]] + ..., so K_ij = -sum_k w_k e_k^T 1/2 ([G_i, [G_j, A]] + [G_j, [G_i, A]])
+    e_k. At equilibrium this is
+
+        K = (E0^2/2) diag((a2 - a3) sin^2 th, (a1 - a3) cos^2 th, (a1 - a2) cos 2th),
+
+    for any body (the lab alpha is diagonal there)."""
+    if R is None:
+        R = equilibrium_rotations(rotor)[0]
+    A = lab_polarizability(rotor, R)
+    wx, wy = rotor.field_weights
+    W = np.diag([wx, wy, 0.0])
+    K = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            Gi, Gj = _GENERATORS[i], _GENERATORS[j]
+            inner = Gj @ A - A @ Gj
+            nested = Gi @ inner - inner @ Gi  # [G_i, [G_j, A]]
+            K[i, j] = -np.trace(W @ nested)
+    return 0.5 * (K + K.T)
+
+
+def lab_inertia(rotor: RigidRotor, R: np.ndarray | None = None) -> np.ndarray:
+    """I_lab = R I R^T (3x3, kg m^2), at R (default: the equilibrium)."""
+    if R is None:
+        R = equilibrium_rotations(rotor)[0]
+    return R @ rotor.inertia_tensor @ R.T
+
+
+def _assign_to_axes(vectors: np.ndarray) -> list[int]:
+    """The permutation p (p[axis] = column) that matches each lab axis to the mode vector with
+    the largest product of |components| (for decoupled modes: the axis each mode rotates about)."""
+    mag = np.abs(vectors) / np.linalg.norm(vectors, axis=0)
+    best = max(permutations(range(3)), key=lambda p: np.prod([mag[a, p[a]] for a in range(3)]))
+    return list(best)
+
+
+def libration_modes(rotor: RigidRotor) -> tuple[np.ndarray, np.ndarray]:
+    """(omega, V): libration frequencies (3,) (rad/s) and mode vectors V (3x3, columns, lab
+    rotation components, V^T I_lab V = 1) of I_lab phi'' = -K phi (Eq. R10), ordered as rotations
+    about lab x, y, z (each mode assigned to the lab axis it rotates about most)."""
+    K = potential_hessian(rotor)
+    J = lab_inertia(rotor)
+    # generalised symmetric eigenproblem K v = w^2 J v via J = C C^T
+    C = np.linalg.cholesky(J)
+    Ci = np.linalg.inv(C)
+    w2, Y = np.linalg.eigh(Ci @ K @ Ci.T)
+    V = Ci.T @ Y
+    p = _assign_to_axes(V)
+    w2, V = w2[p], V[:, p]
+    return np.sqrt(np.clip(w2, 0.0, None)), V
+
+
+def libration_frequencies(rotor: RigidRotor) -> tuple[float, float, float]:
+    """(omega_x, omega_y, omega_z) (rad/s): sqrt(eig(I_lab^-1 K)) at equilibrium, the small-angle
+    libration frequencies about lab x, y, z (0 for a free axis), Eq. (R10)."""
+    w, _ = libration_modes(rotor)
+    return tuple(float(x) for x in w)
+
+
+def closed_form_libration_frequencies(rotor: RigidRotor) -> tuple[float, float, float]:
+    """(omega_x, omega_y, omega_z) (rad/s) when the principal axes of alpha and of inertia
+    coincide (Eq. R11):
+
+        omega_x^2 = E0^2 (a2 - a3) sin^2 th / (2 I'_x),
+        omega_y^2 = E0^2 (a1 - a3) cos^2 th / (2 I'_y),
+        omega_z^2 = E0^2 (a1 - a2) cos 2th / (2 I'_z),
+
+    I'_x, I'_y, I'_z the moments about the body axes that lie along lab x, y, z at equilibrium
+    (the a1, a2, a3 axes). ValueError when the axes do not coincide."""
+    E = rotor.polarizability_axes
+    alpha = rotor.polarizability_tensor
+    if np.max(np.abs(alpha - np.diag(np.diag(alpha)))) > 1e-12 * np.max(np.abs(alpha)):
+        raise ValueError(
+            "closed-form libration frequencies need alpha diagonal in the principal frame of "
+            f"inertia; got {alpha.tolist()!r}"
+        )
+    moments = np.abs(E.T) @ rotor.inertia  # moment about e1, e2, e3 (E is a signed permutation)
+    a1, a2, a3 = rotor.principal_polarizabilities
+    e2 = rotor.field_amplitude**2
+    th = rotor.ellipticity
+    wx2 = e2 * (a2 - a3) * math.sin(th) ** 2 / (2.0 * moments[0])
+    wy2 = e2 * (a1 - a3) * math.cos(th) ** 2 / (2.0 * moments[1])
+    wz2 = e2 * (a1 - a2) * math.cos(2.0 * th) / (2.0 * moments[2])
+    return tuple(math.sqrt(max(w, 0.0)) for w in (wx2, wy2, wz2))
+
+
+def linearised_matrix(rotor: RigidRotor, spin_rate: float = 0.0) -> np.ndarray:
+    """The 6x6 matrix B of d/dt (phi, dL) = B (phi, dL) (Eq. R12): the equations linearised about
+    the equilibrium spinning at ``spin_rate`` (rad/s) about the long axis e1 (lab x), with phi
+    the small lab rotation and dL the lab angular momentum deviation:
+
+        phi' = J^-1 (dL + L0 x phi),     dL' = -K phi,     L0 = J Omega0,
+
+    J = I_lab, K the Hessian of U. A steady spin needs e1 to be a principal axis of inertia with
+    the other two moments equal, and alpha uniaxial about e1 (else the linearisation is
+    time-periodic and ValueError is raised); with spin_rate = 0 it holds for any body."""
+    J = lab_inertia(rotor)
+    K = potential_hessian(rotor)
+    L0 = np.zeros(3)
+    if spin_rate != 0.0:
+        a1, a2, a3 = rotor.principal_polarizabilities
+        off = np.abs(J[0, 1:])
+        same = abs(J[1, 1] - J[2, 2]) <= 1e-12 * J[1, 1] and abs(J[1, 2]) <= 1e-12 * J[1, 1]
+        if np.any(off > 1e-12 * J[0, 0]) or not same or abs(a2 - a3) > 1e-12 * abs(a1):
+            raise ValueError(
+                "a steady spin about the long axis needs a symmetric top about it (two equal "
+                "moments about the other axes) and alpha uniaxial about it"
+            )
+        L0 = J @ np.array([spin_rate, 0.0, 0.0])
+    Ji = np.linalg.inv(J)
+    L0x = np.array([[0.0, -L0[2], L0[1]], [L0[2], 0.0, -L0[0]], [-L0[1], L0[0], 0.0]])
+    B = np.zeros((6, 6))
+    B[:3, :3] = Ji @ L0x
+    B[:3, 3:] = Ji
+    B[3:, :3] = -K
+    return B
+
+
+def normal_mode_frequencies(rotor: RigidRotor, spin_rate: float = 0.0) -> np.ndarray:
+    """The three non-negative normal-mode frequencies (rad/s, descending) of the linearised
+    motion about the equilibrium spinning at ``spin_rate`` about the long axis: |Im| of the
+    eigenvalues of :func:`linearised_matrix` (they come in pairs +-i omega). For the symmetric
+    top these are (omega_+, omega_-, 0), paper Eqs. (8)-(9) and Appendix C."""
+    ev = np.linalg.eigvals(linearised_matrix(rotor, spin_rate))
+    w = np.sort(np.abs(ev.imag))[::-1]
+    return w[::2].copy()
+
+
+def _nearest_equilibrium(
+    rotor: RigidRotor, R: np.ndarray, free_axis: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(e, phi): the index of the nearest equilibrium R0_e = F_e R0 and the rotation vector phi
+    with R = exp([phi]_x) R0_e.
+
+    ``free_axis`` k (a body with a free rotation about lab axis k at equilibrium, a symmetric
+    top's spin): the rotation about that axis is unbounded, so phi is the swing part alone --
+    the least rotation exp([phi]_x) that carries e_k to R R0_e^T e_k (phi . e_k = 0; the
+    swing-twist decomposition R R0_e^T = exp([phi]_x) twist(e_k)) -- and the nearest
+    equilibrium is the one whose axis k is nearest."""
+    R = np.asarray(R, dtype=float)
+    eq = equilibrium_rotations(rotor)
+    Q = np.einsum("...ij,ekj->...eik", R, eq)  # R R0_e^T for each equilibrium e
+    if free_axis is not None:
+        k = free_axis
+        e = np.argmax(Q[..., :, k, k], axis=-1)
+        Qn = np.take_along_axis(Q, e[..., None, None, None], axis=-3)[..., 0, :, :]
+        u = Qn[..., :, k]  # where e_k went
+        c = np.cross(np.eye(3)[k], u)
+        s = np.linalg.norm(c, axis=-1)
+        angle = np.arctan2(s, u[..., k])
+        ok = s > 1e-300
+        return e, c * np.where(ok, angle / np.where(ok, s, 1.0), 1.0)[..., None]
+    e = np.argmax(np.trace(Q, axis1=-2, axis2=-1), axis=-1)
+    Qn = np.take_along_axis(Q, e[..., None, None, None], axis=-3)[..., 0, :, :]
+    tr_n = np.trace(Qn, axis1=-2, axis2=-1)
+    angle = np.arccos(np.clip(0.5 * (tr_n - 1.0), -1.0, 1.0))
+    axis2 = np.stack(
+        [
+            Qn[..., 2, 1] - Qn[..., 1, 2],
+            Qn[..., 0, 2] - Qn[..., 2, 0],
+            Qn[..., 1, 0] - Qn[..., 0, 1],
+        ],
+        axis=-1,
+    )
+    sin = np.sin(angle)
+    ok = sin > 1e-8
+    scale = np.where(ok, angle / np.where(ok, 2.0 * sin, 1.0), 0.5 + angle**2 / 12.0)
+    return e, axis2 * scale[..., None]
+
+
+def small_rotation(rotor: RigidRotor, R: np.ndarray) -> np.ndarray:
+    """phi (..., 3) (rad): the lab rotation vector with R = exp([phi]_x) R0 for the nearest of
+    the four equilibria R0 (the rotation of least angle)."""
+    return _nearest_equilibrium(rotor, R)[1]
+
+
+#: a mode slower than this fraction of the fastest is a free rotation (mode_energies)
+FREE_AXIS_RATIO = 1e-6
+
+
+def mode_energies(rotor: RigidRotor, q: np.ndarray, pi: np.ndarray) -> np.ndarray:
+    """Small-angle energies of the three libration modes (..., 3) (K), ordered as rotations about
+    lab x, y, z (Eq. R10'). The state is first mapped onto the principal equilibrium R0 by the
+    symmetry F_e of U (a rotation by pi about a lab axis, R -> F_e R, phi -> F_e phi); then, with
+    V from :func:`libration_modes`, a = V^-1 phi, a' = V^-1 (R0 Omega) and
+    E_k = (a_k'^2 + omega_k^2 a_k^2)/2 / k_B. R0 Omega (the body angular velocity carried to the
+    equilibrium) makes the kinetic part exact, sum_k a_k'^2 / 2 = T, so the sum of the E_k is eps
+    up to the anharmonic part of U, O(k_B T / K) relative.
+
+    A body with one free axis (omega_k = 0: a symmetric top's spin about its axis, a collinear
+    cluster) has no bounded angle about it: phi is then the swing of that axis alone
+    (:func:`_nearest_equilibrium`), so the other two modes are its librations and E_k of the
+    free mode is the kinetic energy of the spin (constant without torque about the axis)."""
+    R = rotation_matrix(q)
+    w, V = libration_modes(rotor)
+    Vi = np.linalg.inv(V)
+    free = np.flatnonzero(w <= FREE_AXIS_RATIO * np.max(w))
+    e, phi = _nearest_equilibrium(rotor, R, int(free[0]) if free.size == 1 else None)
+    phi = phi * np.diagonal(_FLIPS[e], axis1=-2, axis2=-1)
+    R0 = equilibrium_rotations(rotor)[0]
+    om = (np.asarray(pi, dtype=float) / rotor.inertia) @ R0.T
+    a = phi @ Vi.T
+    ad = om @ Vi.T
+    return 0.5 * (ad**2 + (w**2) * a**2) / sc.k
+
+
+# --------------------------------------------------------------------------------------------
+# Thermal states
+# --------------------------------------------------------------------------------------------
+
+_BATCH = 1024
+
+
+def thermal_states(
+    rotor: RigidRotor, indices, seed: int, temperature: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Canonical states at ``temperature`` (K) for trajectories ``indices``: (q (N, 4), pi (N, 3)).
+
+    Trajectory k draws from nanorotor.streams.initial_generator(seed, k) only, so its state
+    depends on (seed, k) alone. Orientation: uniform (Haar) quaternions, q = g/|g| with g ~ N(0,
+    1_4), accepted with probability exp(-(U - U_min)/k_B T) (rejection sampling, Eq. R13), in
+    batches of 1024; momentum: pi_i = sqrt(k_B T I_i) N(0, 1) in the body frame."""
+    if not (math.isfinite(temperature) and temperature > 0):
+        raise ValueError(f"temperature must be positive (K), got {temperature!r}")
+    kT = sc.k * temperature
+    idx = np.atleast_1d(np.asarray(indices, dtype=np.int64))
+    sig = np.sqrt(kT * rotor.inertia)
+    qs = np.empty((idx.size, 4))
+    ps = np.empty((idx.size, 3))
+    for row, k in enumerate(idx):
+        rng = initial_generator(seed, int(k))
+        while True:
+            g = rng.standard_normal((_BATCH, 4))
+            g /= np.linalg.norm(g, axis=1, keepdims=True)
+            du = potential_excess(rotor, rotation_matrix(g))
+            hits = np.flatnonzero(rng.random(_BATCH) < np.exp(-du / kT))
+            if hits.size:
+                qs[row] = g[hits[0]]
+                break
+        ps[row] = sig * rng.standard_normal(3)
+    return qs, ps
+
+
+def canonical_mean_potential(
+    rotor: RigidRotor, temperature: float, n_polar: int = 200, n_azimuth: int = 128
+) -> float:
+    """<U - U_min> (J) in the canonical orientation distribution at ``temperature`` (K), by
+    quadrature over SO(3) (Eq. R14).
+
+    U depends on R only through u = R^T x and v = R^T y written in the alpha axes (u, v the
+    first two rows of M = R E). Under the Haar measure u is uniform on the sphere and v uniform
+    on the circle normal to u: u = (cos t, sin t cos p, sin t sin p), v = cos s f1 + sin s f2
+    with f1 = du/dt, f2 = (du/dp)/sin t, measure sin t dt dp ds / (8 pi^2). Gauss-Legendre in t
+    on [0, pi] (``n_polar`` nodes), trapezoid (spectrally accurate for periodic integrands) in p
+    and s (``n_azimuth`` each); converged when the nodes resolve the widths sqrt(k_B T / K_ii).
+    """
+    kT = sc.k * temperature
+    a1, a2, a3 = rotor.principal_polarizabilities
+    wx, wy = rotor.field_weights
+    x, wts = np.polynomial.legendre.leggauss(n_polar)
+    t = 0.5 * math.pi * (x + 1.0)
+    wt = 0.5 * math.pi * wts * np.sin(t)
+    ang = 2.0 * math.pi * np.arange(n_azimuth) / n_azimuth
+    p = ang[:, None]
+    s = ang[None, :]
+    num = 0.0
+    den = 0.0
+    for ti, wi in zip(t, wt, strict=True):
+        ct, st = math.cos(ti), math.sin(ti)
+        u2, u3 = st * np.cos(p), st * np.sin(p)
+        # v = cos s (-sin t, cos t cos p, cos t sin p) + sin s (0, -sin p, cos p)
+        v1 = -np.cos(s) * st + 0.0 * p
+        v3 = np.cos(s) * ct * np.sin(p) + np.sin(s) * np.cos(p)
+        du = wx * ((a1 - a2) * u2**2 + (a1 - a3) * u3**2) + wy * (
+            (a2 - a3) * v3**2 - (a1 - a2) * v1**2
+        )
+        b = np.exp(-du / kT)
+        num += wi * float(np.sum(du * b))
+        den += wi * float(np.sum(b))
+    return num / den
