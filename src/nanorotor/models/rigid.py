@@ -88,6 +88,8 @@ __all__ = [
     "small_rotation",
     "mode_energies",
     "FREE_AXIS_RATIO",
+    "signal_gradients",
+    "mode_cooling_coefficients",
     "thermal_states",
     "canonical_mean_potential",
 ]
@@ -645,9 +647,11 @@ from .rigid_modes import (  # noqa: E402
     libration_frequencies,
     libration_modes,
     linearised_matrix,
+    mode_cooling_coefficients,
     mode_energies,
     normal_mode_frequencies,
     potential_hessian,
+    signal_gradients,
     small_rotation,
     thermal_states,
 )

@@ -15,7 +15,7 @@ from scipy import constants as sc
 
 from ..streams import initial_generator
 from .quaternions import rotation_matrix
-from .rigid import RigidRotor, lab_polarizability, potential_excess
+from .rigid import RigidRotor, lab_polarizability, parse_rigid_signal, potential_excess
 
 __all__ = [
     "equilibrium_rotations",
@@ -28,6 +28,8 @@ __all__ = [
     "normal_mode_frequencies",
     "small_rotation",
     "mode_energies",
+    "signal_gradients",
+    "mode_cooling_coefficients",
     "FREE_AXIS_RATIO",
     "thermal_states",
     "canonical_mean_potential",
@@ -270,6 +272,47 @@ def mode_energies(rotor: RigidRotor, q: np.ndarray, pi: np.ndarray) -> np.ndarra
     a = phi @ Vi.T
     ad = om @ Vi.T
     return 0.5 * (ad**2 + (w**2) * a**2) / sc.k
+
+
+def signal_gradients(rotor: RigidRotor, signal: str) -> np.ndarray:
+    """g_t (len(terms), 3) (1/rad): the signal terms linearised about the principal equilibrium
+    R0, q_t(exp([phi]) R0) = g_t . phi + O(phi^2) with phi the small lab rotation (Eq. R12).
+    With n0 = R0 e1 = x and m0 = R0 e2 = y (dn = phi x n0): xi = n_y -> n0 x y, eta = n_z -> n0 x
+    z, zeta = m_z -> m0 x z, py = n_x n_y -> n0_y (n0 x x) + n0_x (n0 x y), pz likewise."""
+    R0 = equilibrium_rotations(rotor)[0]
+    n0, m0 = R0 @ rotor.long_axis, R0 @ rotor.middle_axis
+    ex, ey, ez = np.eye(3)
+    table = {
+        "xi": np.cross(n0, ey),
+        "eta": np.cross(n0, ez),
+        "zeta": np.cross(m0, ez),
+        "py": n0[1] * np.cross(n0, ex) + n0[0] * np.cross(n0, ey),
+        "pz": n0[2] * np.cross(n0, ex) + n0[0] * np.cross(n0, ez),
+    }
+    terms = parse_rigid_signal(signal)
+    return np.array([table[t] for t in terms]).reshape(len(terms), 3)
+
+
+def mode_cooling_coefficients(rotor: RigidRotor, signal: str) -> np.ndarray:
+    """c_k (3,) (1/(kg m^2)), modes about lab x, y, z: the cycle-averaged parametric feedback
+    power into mode k oscillating alone is <dE_k/dt> = -chi R_f^2 c_k E_k^2 (E_k in J; Eq. R13),
+    so one trajectory's mode energy falls as E_k(t) = E_k(0) / (1 + chi R_f^2 c_k E_k(0) t).
+
+    Derivation (docs/rigid_body.md, "Parametric cooling per mode"): with phi = V a (V from
+    :func:`libration_modes`, V^T J V = 1, V^T K V = diag omega^2) and the linearised signal
+    (:func:`signal_gradients`), q q' = sum_t (g_t . phi)(g_t . phi') = a^T G a' with
+    G = V^T (sum_t g_t g_t^T) V; the modulated potential adds the force -chi R_f^2 (q q')
+    omega_k^2 a_k on mode k, whose power averages, for a_k = A cos(omega_k t) alone, to
+    -chi R_f^2 G_kk omega_k^4 A^4 / 8 = -chi R_f^2 (G_kk / 2) E_k^2. So c_k = G_kk / 2 (0 for a
+    free axis). It holds to first order in chi and in the angles, for a mode whose frequency
+    differs from the others' (with two equal frequencies -- a symmetric top in linear light --
+    the modes exchange energy through the feedback and the cross terms of the symmetric top's
+    theory, nanorotor.models.small_angle, enter)."""
+    w, V = libration_modes(rotor)
+    g = signal_gradients(rotor, signal)
+    G = V.T @ (g.T @ g) @ V
+    c = 0.5 * np.diag(G)
+    return np.where(w > FREE_AXIS_RATIO * np.max(w), c, 0.0)
 
 
 # --------------------------------------------------------------------------------------------
