@@ -28,9 +28,10 @@ nanorotor runs with numba's threads (all cores).
 Per setting it prints, at the end time against DOP853 at rtol 1e-13 on the first K states: the
 max abs rotation-matrix error (the dumbbell: axis n), the max relative energy error, the max
 relative error of the body angular momentum pi (the dumbbell: lab L); the steps per trajectory
-(diffrax: mean accepted, mean rejected); the compile time (first call: nanorotor numba compile
-or cache load, once; diffrax lower + compile per setting) and the run time (excluded from each
-other); trajectory.ms per second of run time; the 1-minute load average read after the run.
+(diffrax: mean accepted, mean rejected, and the most one trajectory took: under vmap every lane
+steps until the last one is done); the compile time (first call: nanorotor's numba compile or
+cache load, once; diffrax's lower + compile, per setting) and the run time, each without the
+other; trajectory.ms per second of run time; the 1-minute load average read after the run.
 Then, for each nanorotor setting, the cheapest diffrax setting whose errors are all at most
 nanorotor's (as accurate or better) and the ratio of throughputs, with the next looser rung of
 the same solver (not as accurate on some error) as the other end of the bracket; and the same
@@ -465,8 +466,8 @@ def diffrax_ladder(prob, args, times, ref, solver_name, rtols):
 def header(prob):
     a, b, c = prob.error_names
     print(
-        f"| code | setting | steps/period | steps (rejected) | {a} | {b} | {c} | compile (s) | "
-        "run (s) | traj·ms/s | load |"
+        f"| code | setting | steps/period | steps (+rejected, max of a lane) | {a} | {b} | {c} | "
+        "compile (s) | run (s) | traj·ms/s | load |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
 
@@ -474,7 +475,7 @@ def header(prob):
 def print_row(prob, r):
     e = r["errors"]
     comp = "-" if math.isnan(r["compile_s"]) else f"{r['compile_s']:.2f}"
-    rej = f" ({r['rejected']:.0f})" if r["code"] != "nanorotor" else ""
+    rej = f" (+{r['rejected']:.0f}, max {r['max_steps']})" if r["code"] != "nanorotor" else ""
     setting = r["setting"] if r["code"] == "nanorotor" else f"rtol {r['setting']}"
     print(
         f"| {r['code']} | {setting} | {r['steps_per_period']:.1f} | {r['steps']:.0f}{rej} | "
