@@ -4,6 +4,7 @@
     python benchmarks/peer_diffrax.py [--quick] [--body example|dumbbell|both] [--n N]
         [--t-end MS] [--n-ref K] [--steps default,13,20,30] [--dopri8 RTOLS] [--tsit5 RTOLS]
         [--devices D] [--pcoeff P] [--repeat R] [--cold-numba] [--json PATH]
+    python benchmarks/peer_diffrax.py --report PATH     # the tables of a --json file again
 
 Two bodies, no noise, no feedback, the same thermal states (300 K) for every code:
 
@@ -33,9 +34,11 @@ steps until the last one is done); the compile time (first call: nanorotor's num
 cache load, once; diffrax's lower + compile, per setting) and the run time, each without the
 other; trajectory.ms per second of run time; the 1-minute load average read after the run.
 Then, for each nanorotor setting, the cheapest diffrax setting whose errors are all at most
-nanorotor's (as accurate or better) and the ratio of throughputs, with the next looser rung of
-the same solver (not as accurate on some error) as the other end of the bracket; and the same
-matched on rotation and energy error alone.
+nanorotor's (as accurate or better: per solver the loosest such rung, between the solvers the
+faster) and the ratio of throughputs, with the next looser rung of the same solver (not as
+accurate on some error) as the other end of the bracket; and the same matched on rotation and
+energy error alone. Timings of a shared machine scatter (see the load column): a tighter rung
+can be measured faster than a looser one, so the bracket's ends need not be ordered.
 
 Defaults: 1,000 states x 1 ms, K = 20. ``--quick``: 40 states x 0.1 ms, K = 4, a short ladder.
 """
@@ -97,6 +100,7 @@ def parse_args(argv):
         help="a new, empty NUMBA_CACHE_DIR: the first call compiles",
     )
     p.add_argument("--json", help="write the results to this file")
+    p.add_argument("--report", help="print the tables of a --json file again (no runs)")
     a = p.parse_args(argv)
     q = a.quick
     a.n = a.n or (40 if q else 1000)
@@ -393,7 +397,7 @@ def nanorotor_ladder(prob, args, times, ref, workers):
                 "load": load1(),
             }
         )
-        print_row(prob, rows[-1])
+        print_row(rows[-1])
     return rows
 
 
@@ -459,12 +463,12 @@ def diffrax_ladder(prob, args, times, ref, solver_name, rtols):
                 "load": load1(),
             }
         )
-        print_row(prob, rows[-1])
+        print_row(rows[-1])
     return rows
 
 
-def header(prob):
-    a, b, c = prob.error_names
+def header(names):
+    a, b, c = names
     print(
         f"| code | setting | steps/period | steps (+rejected, max of a lane) | {a} | {b} | {c} | "
         "compile (s) | run (s) | traj·ms/s | load |"
@@ -472,7 +476,7 @@ def header(prob):
     print("|---|---|---|---|---|---|---|---|---|---|---|")
 
 
-def print_row(prob, r):
+def print_row(r):
     e = r["errors"]
     comp = "-" if math.isnan(r["compile_s"]) else f"{r['compile_s']:.2f}"
     rej = f" (+{r['rejected']:.0f}, max {r['max_steps']})" if r["code"] != "nanorotor" else ""
@@ -486,22 +490,30 @@ def print_row(prob, r):
 
 
 def matched(nano_rows, peer_rows, which=(0, 1, 2)):
-    """For each nanorotor row: the cheapest peer row with every error in ``which`` at most
-    nanorotor's, and the next looser rung of the same solver (the bracket's other end)."""
+    """For each nanorotor row: the cheapest peer setting with every error in ``which`` at most
+    nanorotor's, and the next looser rung of the same solver (the bracket's other end).
+
+    Within a solver the cheapest is the loosest rung that qualifies (a tighter rtol takes more
+    steps: the ladder's step counts grow monotonically, while the timings of a shared machine
+    need not), and between solvers the one of higher measured throughput."""
     out = []
     for r in nano_rows:
-        ok = [p for p in peer_rows if all(p["errors"][i] <= r["errors"][i] for i in which)]
-        best = max(ok, key=lambda p: p["throughput"]) if ok else None
-        looser = None
-        if best is not None:
-            same = [p for p in peer_rows if p["code"] == best["code"]]
-            k = same.index(best)
-            looser = same[k - 1] if k > 0 else None
+        best = looser = None
+        for code in dict.fromkeys(p["code"] for p in peer_rows):
+            same = [p for p in peer_rows if p["code"] == code]  # loose to tight
+            ok = [
+                k
+                for k, p in enumerate(same)
+                if all(p["errors"][i] <= r["errors"][i] for i in which)
+            ]
+            if ok and (best is None or same[ok[0]]["throughput"] > best["throughput"]):
+                best = same[ok[0]]
+                looser = same[ok[0] - 1] if ok[0] > 0 else None
         out.append((r, best, looser))
     return out
 
 
-def print_matched(prob, rows, title):
+def print_matched(rows, title):
     print(f"\n{title}")
     print(
         "| nanorotor | errors | traj·ms/s | cheapest diffrax at least as accurate | errors | "
@@ -562,26 +574,61 @@ def run_body(prob, args):
         f"{time.perf_counter() - t:.1f} s; load {loadavg()}\n",
         flush=True,
     )
-    header(prob)
+    header(prob.error_names)
     nano = nanorotor_ladder(prob, args, times, ref, workers)
     peers = []
     for name, rtols in (("Dopri8", args.dopri8), ("Tsit5", args.tsit5)):
         if rtols:
             peers += diffrax_ladder(prob, args, times, ref, name, rtols)
     print(f"(load after the ladder: {loadavg()})")
+    report_matched(nano + peers)
+    return {
+        "body": prob.name,
+        "title": prob.title,
+        "error_names": prob.error_names,
+        "rhs_check": worst,
+        "rows": nano + peers,
+    }
+
+
+def report_matched(rows):
+    nano = [r for r in rows if r["code"] == "nanorotor"]
+    peers = [r for r in rows if r["code"] != "nanorotor"]
     print_matched(
-        prob,
         matched(nano, peers),
         "matched accuracy: every error (orientation, energy, angular momentum) at most nanorotor's",
     )
-    print_matched(
-        prob, matched(nano, peers, (0, 1)), "matched on orientation and energy error only"
+    print_matched(matched(nano, peers, (0, 1)), "matched on orientation and energy error only")
+
+
+def report(path):
+    """The tables again from a --json file."""
+    with open(path) as fh:
+        res = json.load(fh)
+    v = res["versions"]
+    print(
+        f"# {path}: {res['date']}, nanorotor {v['nanorotor']}, diffrax {v['diffrax']}, jax "
+        f"{v['jax']}, numba {v['numba']}; {res['n']} states x {res['t_end'] * 1e3:g} ms, "
+        f"errors on {res['n_ref']}"
     )
-    return {"body": prob.name, "rhs_check": worst, "rows": nano + peers}
+    names = {
+        "example": ("max abs dR", "rel. energy err", "rel. pi err"),
+        "dumbbell": ("max abs dn", "rel. energy err", "rel. L err"),
+    }
+    for body in res["bodies"]:
+        print(f"\n## {body.get('title', body['body'])} (rhs check {body['rhs_check']:.2g})\n")
+        header(body.get("error_names", names[body["body"]]))
+        for r in body["rows"]:
+            r.setdefault("max_steps", 0)
+            print_row(r)
+        report_matched(body["rows"])
 
 
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    if args.report:
+        report(args.report)
+        return
     if args.cold_numba:
         import tempfile
 
