@@ -208,8 +208,7 @@ def derived_quantities(cfg: Config) -> dict[str, Quantity]:
 
 
 def _symmetric_top_quantities(cfg: Config, s) -> dict[str, Quantity]:
-    from scipy import constants as sc
-
+    from . import constants as sc
     from .integrators.compositions import composition
     from .integrators.step_rule import default_steps_per_period, feedback_depth
     from .models.small_angle import normal_mode_frequencies
@@ -307,7 +306,7 @@ def _dumbbell_models(cfg: Config, s) -> dict[str, Quantity]:
 
 
 def _rigid_quantities(cfg: Config, s) -> dict[str, Quantity]:
-    from scipy import constants as sc
+    from . import constants as sc
 
     p, rotor = s.particle, s.rotor
     w = s.libration_frequencies

@@ -46,8 +46,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import constants as sc
 
+from . import constants as sc
 from .particle import Dumbbell, Spheroid
 from .state import axis_from_angles
 from .trap import Trap

@@ -193,8 +193,7 @@ def rigid_max_rate(config: Config, system: RigidSystem) -> float | None:
     stay below (step_rule.thermal_energy_bound), with the noise's heating over the run; None
     when run.steps_per_period overrides the rule; 0 (the rate rule off: the libration rule
     alone) unless run.step_rule = "any-state"."""
-    from scipy import constants as sc
-
+    from . import constants as sc
     from .integrators.fast_rigid import rigid_rate_bound, thermal_dof
     from .integrators.step_rule import thermal_energy_bound
     from .models import rigid

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Literal
 
-from scipy import constants as sc
+from . import constants as sc
 
 __all__ = [
     "Dumbbell",

@@ -18,8 +18,8 @@ The energy the paper plots (Sec. IV A), in kelvin, evaluated with the *unmodulat
 from __future__ import annotations
 
 import numpy as np
-from scipy import constants as sc
 
+from . import constants as sc
 from .trap import potential, potential_minimum
 
 __all__ = [

@@ -5,8 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from scipy import constants as sc
-
+from . import constants as sc
 from .feedback import Feedback
 from .particle import Dumbbell, Particle
 from .trap import Trap, eta_frequency, libration_frequency, potential_minimum, xi_frequency

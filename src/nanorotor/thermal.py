@@ -19,8 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import constants as sc
 
+from . import constants as sc
 from .state import angle_rates_from_body, angles_from_axis, euler_to_vector
 from .streams import initial_generator
 from .system import System

@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["RigidBody", "principal_frame", "libration_frequencies"]
 
@@ -179,6 +178,8 @@ def libration_frequencies(
     if np.max(np.abs(off)) <= 1e-12 * np.max(np.abs(inertia_lab)):
         omega2 = np.diag(hess) / np.diag(inertia_lab)  # lab x, y, z
     else:
+        import scipy.linalg  # here: not needed by the symmetric tops (0.04 s of nanorotor info)
+
         vals, modes = scipy.linalg.eigh(hess, inertia_lab)
         omega2 = np.zeros(3)
         axes = np.argmax(np.abs(modes), axis=0)

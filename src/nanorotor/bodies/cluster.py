@@ -31,8 +31,8 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ._checks import check_density, check_index, check_positive
 from .body import RigidBody, principal_frame
 from .multipole import polarizability_converged

@@ -25,9 +25,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import constants as sc
 from scipy.fft import irfftn, next_fast_len, rfftn
 from scipy.sparse.linalg import LinearOperator, cg
+
+from .. import constants as sc
 
 __all__ = ["DDAResult", "dda_polarizability", "dda_extrapolated", "voxelize"]
 

@@ -19,9 +19,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import constants as sc
 from scipy.special import elliprd
 
+from .. import constants as sc
 from ._checks import check_density, check_index, check_positive
 from .body import RigidBody, principal_frame
 

@@ -50,8 +50,8 @@ import math
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..noise.gas import (
     _check_accommodation,
     _check_pressure,

@@ -25,8 +25,8 @@ rates of the body-axis angular momenta are Gamma_k = Xi_kk / I_k (1/s), the conv
 from __future__ import annotations
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..noise import sphere_friction
 from .body import principal_frame
 from .cluster import cluster_inertia_tensor, validate_spheres

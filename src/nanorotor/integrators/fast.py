@@ -33,7 +33,7 @@ def integrate_fast(
 
 def noise_parameters(system: System) -> dict:
     """Keyword arguments of the kernel for the system's gas and shot noise."""
-    from scipy import constants as sc
+    from .. import constants as sc
 
     env = system.environment
     out: dict = {"gas_damping": system.gas_damping, "gas_kT": sc.k * system.gas_temperature}

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.constants as sc
 
+from .. import constants as sc
 from ..models.rigid import (
     RIGID_TERMS,
     RigidFeedback,

@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..feedback import modulation
 from ..streams import noise_generator
 from ..system import System

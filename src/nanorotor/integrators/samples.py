@@ -12,9 +12,9 @@ import math
 import mmap
 
 import numpy as np
-import scipy.constants as sc
 from numba import njit, prange
 
+from .. import constants as sc
 from ..feedback.compiled import g_signal, kernel_form
 from ..feedback.signals import MeasuredSignal, parse_signal
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)

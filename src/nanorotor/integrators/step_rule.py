@@ -34,8 +34,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.constants as sc
 
+from .. import constants as sc
 from ..system import System
 from .compositions import DEFAULT_COMPOSITION, Composition
 

@@ -35,8 +35,8 @@ from itertools import permutations
 from types import MappingProxyType
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..feedback.signals import Signal
 from ..streams import initial_generator
 

@@ -33,8 +33,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..particle import Dumbbell, Spheroid
 from ..units import to_si
 
@@ -79,7 +79,7 @@ class Gas:
         raise ValueError(f"unknown viscosity law {self.law!r}")
 
 
-_U = sc.physical_constants["atomic mass constant"][0]
+_U = sc.atomic_mass
 
 #: Named gases. Sutherland constants: F. M. White, *Viscous Fluid Flow*, 3rd ed. (McGraw-Hill
 #: 2006), Table 1-2 (fits within ~2 % over ~170-1900 K for air, ~100-1500 K for N2). Helium: the

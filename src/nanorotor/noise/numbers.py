@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import math
 
-from scipy import constants as sc
-
+from .. import constants as sc
 from ..particle import Dumbbell
 from ..trap import Trap
 from .gas import (

@@ -28,7 +28,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import constants as sc
+
+from .. import constants as sc
 
 __all__ = [
     "RigidNoise",

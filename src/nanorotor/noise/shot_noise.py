@@ -14,8 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..trap import Trap
 from .gas import _unit_axis
 

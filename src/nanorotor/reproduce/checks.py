@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from scipy import constants as sc
 from scipy.integrate import solve_ivp
 
+from .. import constants as sc
 from ..ensemble import initial_states, integrate_states
 from ..io import write_dataset_file
 from ..models import small_angle as sa

@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy import constants as sc
 from scipy import stats
 
+from .. import constants as sc
 from ..plots import plt
 from .common import Summary, mean_sem, paper_config, run_to_file
 
