@@ -19,6 +19,7 @@ from . import plot
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray as xr
+    from matplotlib.axes import Axes
 
 __all__ = [
     "plt",
@@ -101,6 +102,30 @@ class _FileFigures:
 #: the file figures' factory, used as ``plt.subplots(...)`` / ``plt.close(fig)``
 plt = _FileFigures()
 
+#: PNG options of the run's figures: zlib level 1, not matplotlib's 6: faster to encode, and
+#: the two figures' files stay within 15 % of their size (docs/performance.md, Start-up)
+_FAST_PNG = {"compress_level": 1}
+#: the energy labels of the run's figures in plain text: mathtext (``$\varepsilon$``) builds
+#: its parser on first use, about as long as drawing a figure
+_EPS, _MEAN_EPS, _DENSITY = "ε (K)", "⟨ε⟩ (K)", "D(ε) (1/K)"
+
+
+def _title(ax: Axes, text: str) -> None:
+    """An Axes title at its default place (6 pt above the axes); placed explicitly, it is not
+    placed at each draw by measuring the tick labels of the Axes."""
+    ax.set_title(text, y=1.0)
+
+
+def _save(fig: Figure, path: Path, margins: dict[str, float]) -> Path:
+    """Save ``fig`` at 120 dpi with fixed ``margins`` (figure fractions, as for
+    :meth:`~matplotlib.figure.Figure.subplots_adjust`), not ``tight_layout``, which measures
+    every text artist once more; the margins fit the run's figures' labels. The figure is not
+    cleared after (``fig.clear()`` rebuilds each Axes' ticks): it is freed with its last
+    reference."""
+    fig.subplots_adjust(**margins)
+    fig.savefig(path, dpi=120, pil_kwargs=_FAST_PNG)
+    return path
+
 
 def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.0) -> Path:
     """Mean energy vs time and initial/final energy histograms of an ensemble.
@@ -112,7 +137,8 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
     N = ds.sizes["trajectory"]
     fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
     plot.energy(ds, ax0, band="sem")
-    ax0.set_title(f"ensemble mean of {N} trajectories")
+    ax0.set_ylabel(_MEAN_EPS)
+    _title(ax0, f"ensemble mean of {N} trajectories")
     samples = []
     if "energy" in ds:
         e0 = ds["energy"].isel(time=0).values
@@ -121,10 +147,9 @@ def plot_run_summary(ds: xr.Dataset, path: str | Path, temperature: float = 300.
         e1, t1 = plot.sample_values(ds, "energy", -1)
         samples.append((e1, f"t = {t1 * 1e3:g} ms (mean {e1.mean():.3g} K)"))
     plot.draw_histograms(ax1, samples, temperature, (4, 2))
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    ax1.set_xlabel(_EPS)
+    ax1.set_ylabel(_DENSITY)
+    return _save(fig, path, dict(left=0.07, right=0.985, bottom=0.12, top=0.92, wspace=0.22))
 
 
 def plot_single_trajectory(
@@ -140,17 +165,15 @@ def plot_single_trajectory(
     for ax, sl, label in ((axes[0], slice(0, w), "start"), (axes[1], slice(n - w, n), "end")):
         ax.plot(d["tip_y"].values[sl], d["tip_z"].values[sl], lw=0.6)
         ax.set_aspect("equal", adjustable="datalim")
+        ax.locator_params(nbins=5)  # the tick labels of a wide data range do not overlap
         ax.set_xlabel("Y/2R")
         ax.set_ylabel("Z/2R")
-        ax.set_title(f"tip, {label}: {t[sl][0] * 1e3:.2f}-{t[sl][-1] * 1e3:.2f} ms")
+        _title(ax, f"tip, {label}: {t[sl][0] * 1e3:.2f}-{t[sl][-1] * 1e3:.2f} ms")
     axes[2].plot(t * 1e3, d["energy"].values)
     axes[2].set_xlabel("time (ms)")
-    axes[2].set_ylabel(r"$\varepsilon$ (K)")
-    axes[2].set_title("energy of the four cooled DOF")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    axes[2].set_ylabel(_EPS)
+    _title(axes[2], "energy of the four cooled DOF")
+    return _save(fig, path, dict(left=0.06, right=0.99, bottom=0.12, top=0.92, wspace=0.3))
 
 
 def plot_detector_signals(particle, trap, path: str | Path, n: int = 361) -> Path:
