@@ -278,3 +278,64 @@ def test_info_on_a_warm_units_cache_does_not_import_pint(tmp_path):
     assert first.stdout.strip().endswith("PINT True")
     assert second.stdout.strip().endswith("PINT False")
     assert first.stdout.replace("PINT True", "") == second.stdout.replace("PINT False", "")
+
+
+# -- the run's figures in a process of their own ------------------------------------------
+
+SMALL_DEFAULTS = """
+[run]
+trajectories = 4
+duration = "50 us"
+"""
+
+
+def test_run_draws_its_figures_in_a_process_of_their_own(tmp_path):
+    """``nanorotor run`` does not import matplotlib: a child process (nanorotor.run_figures)
+    draws the figures, the same bytes as drawn in this process from the same file. The
+    defaults' variables with fewer, shorter trajectories: the kernel of a default run."""
+    from nanorotor.run_figures import FigureJob, draw
+
+    cfg = tmp_path / "small.toml"
+    cfg.write_text(SMALL_DEFAULTS)
+    out = tmp_path / "r.nc"
+    script = textwrap.dedent(
+        f"""
+        import sys
+        from nanorotor.cli import app
+        try:
+            app(["run", {str(cfg)!r}, "-o", {str(out)!r}, "-q"])
+        except SystemExit as exc:
+            assert not exc.code, exc.code
+        print("LOADED", [m for m in ("matplotlib", "PIL") if m in sys.modules])
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], env=_env(), capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "LOADED []"
+    job = FigureJob(str(out), str(tmp_path / "here"), 300.0, trajectory=True)
+    here = draw(job)
+    assert [p.name for p in here] == ["here_energy.png", "here_trajectory0.png"]
+    for mine, theirs in zip(here, ("r_energy.png", "r_trajectory0.png"), strict=True):
+        assert mine.read_bytes() == (tmp_path / theirs).read_bytes(), theirs
+
+
+def test_figure_process_without_a_job_ends_and_a_failed_one_raises(tmp_path, capfd):
+    """A child that got no job is ended on leaving the ``with`` block (the run failed); one
+    that reads the end of its stdin exits without drawing; a failed job raises."""
+    from nanorotor.run_figures import FigureJob, FigureProcess
+
+    with FigureProcess() as idle:
+        child = idle._proc
+    assert child is not None and child.returncode is not None
+    orphan = FigureProcess()._proc
+    orphan.stdin.close()  # what the child sees when the parent dies
+    assert orphan.wait(timeout=120) == 0 and orphan.stdout.read() == ""
+    orphan.stdout.close()
+    assert list(tmp_path.iterdir()) == []
+    missing = FigureJob(str(tmp_path / "missing.nc"), str(tmp_path / "m"), 300.0, False)
+    with pytest.raises(RuntimeError, match="drawing the figures of .*missing.nc failed"):
+        FigureProcess().draw(missing)
+    assert "missing.nc" in capfd.readouterr().err  # the child's traceback
+    assert not (tmp_path / "m_energy.png").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -114,6 +115,31 @@ def run(
         _bad(f"--chunk-size must be >= 1, got {chunk_size}")
     if output.suffix != ".nc":
         _bad(f"--output must end in .nc, got {output}")
+    from .run_figures import FigureJob, FigureProcess
+
+    energy_stats = "energy" in (cfg.output.statistics or ())
+    figures = figures and ("energy" in cfg.output.variables or energy_stats)
+    # the figures' process imports matplotlib while this one runs (nanorotor.run_figures)
+    with FigureProcess() if figures else contextlib.nullcontext() as painter:
+        done = _run(cfg, output, workers, chunk_size, resume, overwrite, quiet)
+        if not (done and painter):
+            return
+        job = FigureJob(
+            results=str(output),
+            stem=str(output.with_suffix("")),
+            temperature=cfg.environment.temperature,
+            trajectory={"tip_y", "tip_z"} <= set(cfg.output.variables),
+        )
+        try:
+            made = painter.draw(job)
+        except RuntimeError as exc:  # the results file is complete: say so
+            _bad(f"{exc}; the results file {output} is complete", code=1)
+    if not quiet:
+        err.print(f"figures: {', '.join(str(p) for p in made)}")
+
+
+def _run(cfg: Config, output: Path, workers, chunk_size, resume, overwrite, quiet) -> bool:
+    """The ensemble of ``run``: False if a finished file of the same config was kept."""
     from .ensemble import run_ensemble
     from .safety import cli_errors, finished_results
 
@@ -135,7 +161,7 @@ def run(
             )
             if note:
                 err.print(escape(note), highlight=False, soft_wrap=True)
-                return
+                return False
         with _Progress(cfg.run.trajectories, cfg.run.duration * 1e3, quiet) as prog:
             run_ensemble(
                 cfg,
@@ -157,17 +183,7 @@ def run(
             f"{cfg.run.duration * 1e3:g} ms, {wall:.1f} s)",
             highlight=False,
         )
-    energy_stats = "energy" in (cfg.output.statistics or ())
-    if figures and ("energy" in cfg.output.variables or energy_stats):
-        from .plots import open_results, plot_run_summary, plot_single_trajectory
-
-        with open_results(output) as ds:
-            stem = output.with_suffix("")
-            made = [plot_run_summary(ds, f"{stem}_energy.png", cfg.environment.temperature)]
-            if {"tip_y", "tip_z"} <= set(cfg.output.variables):
-                made.append(plot_single_trajectory(ds, f"{stem}_trajectory0.png"))
-        if not quiet:
-            err.print(f"figures: {', '.join(str(p) for p in made)}")
+    return True
 
 
 def _notify(message: str) -> None:
