@@ -1,8 +1,5 @@
-"""The installed package version (one place; imported by the modules that record it)."""
+"""The package version: one place, read by the build (pyproject.toml, ``[tool.setuptools.dynamic]``)
+and by the modules that record it. A literal, not ``importlib.metadata.version`` (whose import
+costs 0.02-0.05 s at every start of the command line and of the figures' process)."""
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__: str = version("nanorotor")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0+unknown"
+__version__: str = "0.1.0"
