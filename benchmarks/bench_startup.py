@@ -20,7 +20,12 @@ on a shared machine the wall time grows with the other work, the CPU time much l
 ``--breakdown`` adds, in one fresh process each: the slowest imports of ``info`` and of ``run``
 (``python -X importtime``, cumulative), the time each kernel of a default run takes to load
 from the numba cache (``Cache.load_overload``, per kernel) or to compile, and the parts of a
-default run (config, size estimate, ensemble, figures).
+default run (config, size estimate, ensemble, figures). From the tree whose run draws its
+figures in a process of their own (``nanorotor.run_figures``): the wait for that process after
+the file is written, then, for reference, the same figures drawn in the measuring process.
+
+The header says whether ``PYTHONDONTWRITEBYTECODE`` is set: then the source tree's modules
+have no ``.pyc`` files and are compiled at every start (a wheel install has them).
 
 The machine is shared: the load average (``/proc/loadavg``) is printed beside each row.
 """
@@ -173,12 +178,21 @@ T['import cli'] = time.perf_counter() - t
 t = time.perf_counter()
 cli._file_sizes(cfg)
 T['size estimate'] = time.perf_counter() - t
+try:  # the figures in a process of their own, started with the run (as `nanorotor run`)
+    from nanorotor.run_figures import FigureJob, FigureProcess
+    painter = FigureProcess()
+except ImportError:  # the trees before: the figures drawn in this process, below
+    painter = None
 t = time.perf_counter()
 from nanorotor.ensemble import run_ensemble
 T['import ensemble'] = time.perf_counter() - t
 t = time.perf_counter()
 run_ensemble(cfg, out)
 T['run_ensemble (kernels, chunks, netCDF)'] = time.perf_counter() - t
+if painter is not None:
+    t = time.perf_counter()
+    painter.draw(FigureJob(out, out[:-3], cfg.environment.temperature, True))
+    T['figures: wait for their process (the run ends here)'] = time.perf_counter() - t
 t = time.perf_counter()
 try:  # the figures read the file with h5netcdf
     from nanorotor.plots import open_results, plot_run_summary, plot_single_trajectory
@@ -198,6 +212,8 @@ with open_results(out) as ds:
     T['figure 2 (trajectory 0)'] = time.perf_counter() - t
 for k, v in T.items():
     print(f'  {v:6.3f} s  {k}')
+    if k.startswith('figures: wait'):
+        print('  for reference, the same figures drawn in this process:')
 for name, dt, hit in loads:
     print(f'  {dt:6.3f} s  cache {"load" if hit else "miss"}: {name}')
 for name, dt in compiles:
@@ -222,6 +238,8 @@ def main() -> None:
         f"python {sys.version.split()[0]}; {os.cpu_count()} cores ({cpu}); "
         f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}"
     )
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        print("PYTHONDONTWRITEBYTECODE is set: modules without a .pyc are compiled at each start")
     with tempfile.TemporaryDirectory(prefix="bench_startup_") as d:
         tmp = Path(d)
         out = str(tmp / "r.nc")
