@@ -261,12 +261,12 @@ class ScheduleEntry(_Section):
 def _signal(v: Any) -> str:
     """A signal name: the symmetric top's (SIGNALS) or any ``+`` sum of the rigid-body terms
     (zeta, the libration about lab x, is for general bodies; checked against the shape)."""
-    from .models.rigid import RIGID_TERMS, parse_rigid_signal
-
     if not isinstance(v, str):
         raise ValueError(f"signal must be a name, got {v!r}")
     if v in SIGNALS:
         return v
+    from .models.rigid import RIGID_TERMS, parse_rigid_signal  # (here: the rigid-body model)
+
     try:
         parse_rigid_signal(v)
     except ValueError:
