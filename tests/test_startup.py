@@ -289,11 +289,13 @@ duration = "50 us"
 """
 
 
-def test_run_draws_its_figures_in_a_process_of_their_own(tmp_path):
-    """``nanorotor run`` does not import matplotlib: a child process (nanorotor.run_figures)
-    draws the figures, the same bytes as drawn in this process from the same file. The
+@pytest.mark.parametrize("child", ["1", "0"])
+def test_run_draws_its_figures_in_a_process_of_their_own(tmp_path, child):
+    """With a child process for the figures (NANOROTOR_FIGURE_PROCESS=1; by default only where
+    a core is free) ``nanorotor run`` imports no matplotlib; without one (0) it draws them
+    itself. Either way the PNGs are the bytes drawn in this process from the same file. The
     defaults' variables with fewer, shorter trajectories: the kernel of a default run."""
-    from nanorotor.run_figures import FigureJob, draw
+    from nanorotor.run_figures import PROCESS_ENV, FigureJob, draw
 
     cfg = tmp_path / "small.toml"
     cfg.write_text(SMALL_DEFAULTS)
@@ -310,10 +312,15 @@ def test_run_draws_its_figures_in_a_process_of_their_own(tmp_path):
         """
     )
     proc = subprocess.run(
-        [sys.executable, "-c", script], env=_env(), capture_output=True, text=True, timeout=600
+        [sys.executable, "-c", script],
+        env=_env(**{PROCESS_ENV: child}),
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().splitlines()[-1] == "LOADED []"
+    loaded = "[]" if child == "1" else "['matplotlib', 'PIL']"
+    assert proc.stdout.strip().splitlines()[-1] == f"LOADED {loaded}"
     job = FigureJob(str(out), str(tmp_path / "here"), 300.0, trajectory=True)
     here = draw(job)
     assert [p.name for p in here] == ["here_energy.png", "here_trajectory0.png"]
@@ -321,10 +328,20 @@ def test_run_draws_its_figures_in_a_process_of_their_own(tmp_path):
         assert mine.read_bytes() == (tmp_path / theirs).read_bytes(), theirs
 
 
-def test_figure_process_without_a_job_ends_and_a_failed_one_raises(tmp_path, capfd):
+def test_a_core_is_free_reads_the_running_count(monkeypatch):
+    from nanorotor import run_figures
+
+    assert isinstance(run_figures.a_core_is_free(), bool)
+    monkeypatch.setenv(run_figures.PROCESS_ENV, "0")
+    assert run_figures.FigureProcess()._proc is None  # draws in this process
+
+
+def test_figure_process_without_a_job_ends_and_a_failed_one_raises(tmp_path, capfd, monkeypatch):
     """A child that got no job is ended on leaving the ``with`` block (the run failed); one
     that reads the end of its stdin exits without drawing; a failed job raises."""
-    from nanorotor.run_figures import FigureJob, FigureProcess
+    from nanorotor.run_figures import PROCESS_ENV, FigureJob, FigureProcess
+
+    monkeypatch.setenv(PROCESS_ENV, "1")
 
     with FigureProcess() as idle:
         child = idle._proc

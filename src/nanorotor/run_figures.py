@@ -1,15 +1,20 @@
 """The summary figures of ``nanorotor run``, drawn by a process of their own.
 
-Importing matplotlib (0.4-0.5 s on two cores) and drawing the two PNGs (0.2 s each) took as
-long as the default run itself. :class:`FigureProcess` starts ``python -m
-nanorotor.run_figures`` when the run starts: the child imports matplotlib, the file's reader
-and :mod:`nanorotor.plots` while the parent integrates (on another core), then waits for one
-line on its stdin, a :class:`FigureJob` as JSON, written once the results file is complete. It
-draws the job's figures with :func:`draw` (the same function a single process uses), prints
-their paths as one JSON line and exits. A child that gets no job (the run failed, was
-interrupted or found its file finished) is terminated, and one that reads the end of its stdin
-(the parent died) exits without drawing; it ignores SIGINT, which the parent handles for both.
-The figures are the same bytes as drawn in the parent (tests/test_startup.py).
+Importing matplotlib and the file's reader (0.35-0.5 s) and drawing the two PNGs (0.15-0.2 s
+each, two AMD EPYC cores) take about as long as the default run's ensemble.
+:class:`FigureProcess` starts ``python -m nanorotor.run_figures`` when the run starts: the child
+imports matplotlib, the file's reader and :mod:`nanorotor.plots` while the parent integrates,
+then waits for one line on its stdin, a :class:`FigureJob` as JSON, written once the results
+file is complete. It draws the job's figures with :func:`draw` (the same function a single
+process uses), prints their paths as one JSON line and exits. The PNGs are the bytes the parent
+would draw (tests/test_startup.py).
+
+The child is started only where a core is free for it (:func:`a_core_is_free`): on a machine
+whose cores are all busy its imports slow the run down by more than they save, and the parent
+draws the figures itself after the run. ``NANOROTOR_FIGURE_PROCESS=1`` starts it always, ``0``
+never. A child that gets no job (the run failed, was interrupted or found its file finished) is
+terminated, and one that reads the end of its stdin (the parent died) exits without drawing; it
+ignores SIGINT, which the parent handles for both.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-__all__ = ["FigureJob", "FigureProcess", "draw"]
+__all__ = ["FigureJob", "FigureProcess", "PROCESS_ENV", "a_core_is_free", "draw"]
 
 
 @dataclass(frozen=True)
@@ -65,17 +70,38 @@ def _child_env() -> dict[str, str]:
     return env
 
 
+#: environment variable: "1" always draws in a child process, "0" never; unset: when a core is
+#: free (:func:`a_core_is_free`)
+PROCESS_ENV = "NANOROTOR_FIGURE_PROCESS"
+
+
+def a_core_is_free() -> bool:
+    """Whether a child process would find a core of its own now: fewer runnable tasks than
+    usable cores (the running count of ``/proc/loadavg``, this process included). Where all
+    cores are busy the child's imports slow the run down by more than they save (measured on
+    two cores: docs/performance.md, Start-up). True where the count cannot be read."""
+    try:
+        running = int(Path("/proc/loadavg").read_text().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):  # not Linux
+        return True
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return running < (cores or 1)
+
+
 class FigureProcess:
     """A child process that imports the figure modules at once and draws one
-    :class:`FigureJob` when it is given.
+    :class:`FigureJob` when it is given; started where a core is free (or as
+    ``NANOROTOR_FIGURE_PROCESS`` says), else ``draw`` draws in this process.
 
     ``draw(job)`` hands it the job and waits for the figures (``RuntimeError`` if the child
     failed; its traceback went to stderr); ``close()``, also on leaving a ``with`` block,
-    terminates a child that got no job. Where no child can be started, ``draw`` draws in this
-    process."""
+    terminates a child that got no job."""
 
     def __init__(self) -> None:
         self._proc: subprocess.Popen | None = None
+        wanted = os.environ.get(PROCESS_ENV, "")
+        if wanted == "0" or (wanted != "1" and not a_core_is_free()):
+            return
         if not sys.executable:  # pragma: no cover - an embedded interpreter
             return
         try:
@@ -117,8 +143,8 @@ class FigureProcess:
 
 
 def _import_the_drawing() -> None:
-    """Import what drawing the figures imports (0.6-0.8 s on two cores), before the job comes:
-    matplotlib with its Agg canvas and PNG writer, the file's reader, the bands' module."""
+    """Import what drawing the figures imports, before the job comes: matplotlib with its Agg
+    canvas and PNG writer, the file's reader, the bands' module."""
     import h5netcdf  # noqa: F401
     from matplotlib.backends import backend_agg  # noqa: F401
     from PIL import Image
