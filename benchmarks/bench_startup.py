@@ -9,6 +9,9 @@ table gives the median, min and max wall time:
 * ``--version``, ``info``, ``info --json``;
 * ``run --output <tmp> --overwrite --quiet`` on the built-in defaults (100 trajectories x 1 ms,
   figures and netCDF file included), with the numba cache warm (one unmeasured run first);
+* with ``--figure-process``: the same run twice more, its figures drawn by a child process
+  always (``NANOROTOR_FIGURE_PROCESS=1``) and never (``0``, in the run's own process); without
+  the variable a run starts the child only where a core is free (``nanorotor.run_figures``);
 * with ``--cold``: the same run with an empty numba cache, ``NUMBA_CACHE_DIR`` pointing at a
   fresh temporary folder each time (the package's own cache is not touched; the units cache,
   ``NANOROTOR_UNITS_CACHE``, is a fresh file there too), and the compile time the run reports
@@ -190,9 +193,11 @@ t = time.perf_counter()
 run_ensemble(cfg, out)
 T['run_ensemble (kernels, chunks, netCDF)'] = time.perf_counter() - t
 if painter is not None:
+    child = painter._proc is not None  # started where a core was free (or as told)
     t = time.perf_counter()
     painter.draw(FigureJob(out, out[:-3], cfg.environment.temperature, True))
-    T['figures: wait for their process (the run ends here)'] = time.perf_counter() - t
+    what = 'wait for their process' if child else 'drawn here (no child: no core was free)'
+    T[f'figures: {what} (the run ends here)'] = time.perf_counter() - t
 t = time.perf_counter()
 try:  # the figures read the file with h5netcdf
     from nanorotor.plots import open_results, plot_run_summary, plot_single_trajectory
@@ -212,7 +217,7 @@ with open_results(out) as ds:
     T['figure 2 (trajectory 0)'] = time.perf_counter() - t
 for k, v in T.items():
     print(f'  {v:6.3f} s  {k}')
-    if k.startswith('figures: wait'):
+    if k.startswith('figures: '):
         print('  for reference, the same figures drawn in this process:')
 for name, dt, hit in loads:
     print(f'  {dt:6.3f} s  cache {"load" if hit else "miss"}: {name}')
@@ -227,6 +232,9 @@ def main() -> None:
     ap.add_argument("--cold", action="store_true", help="also the first run, empty numba cache")
     ap.add_argument("--cold-repeat", type=int, default=None, help="cold runs (default --repeat)")
     ap.add_argument("--breakdown", action="store_true", help="imports, cache loads, run parts")
+    ap.add_argument(
+        "--figure-process", action="store_true", help="also the run with its figures' child on/off"
+    )
     ap.add_argument("--skip-warm", action="store_true", help="only --cold / --breakdown")
     args = ap.parse_args()
     import nanorotor
@@ -253,6 +261,10 @@ def main() -> None:
             measure("`nanorotor info`", [*CLI, "info"], args.repeat, cwd=d)
             measure("`nanorotor info --json`", [*CLI, "info", "--json"], args.repeat, cwd=d)
             measure("`nanorotor run` (defaults, warm cache)", run, args.repeat, cwd=d)
+            if args.figure_process:
+                for value, how in (("1", "in a child process"), ("0", "in the run's process")):
+                    env = {**os.environ, "NANOROTOR_FIGURE_PROCESS": value}
+                    measure(f"`nanorotor run`, figures {how}", run, args.repeat, env=env, cwd=d)
         if args.cold:
             walls, cpus, loads, notes = [], [], [], []
             for _ in range(args.cold_repeat or args.repeat):
