@@ -49,13 +49,25 @@ def test_python_dash_m_nanorotor_runs_the_command_line():
     assert proc.stdout.strip() == f"nanorotor {__version__}"
 
 
-HEAVY = ("scipy.signal", "scipy.integrate", "matplotlib", "numba", "xarray", "h5netcdf")
+HEAVY = (
+    "scipy.signal",
+    "scipy.integrate",
+    "scipy.special",
+    "scipy.linalg",
+    "scipy.constants",
+    "matplotlib",
+    "numba",
+    "xarray",
+    "h5netcdf",
+)
 
 
 @pytest.mark.parametrize("args", [["info"], ["info", "--json"]])
 def test_info_does_not_import_the_heavy_packages(args):
     """``nanorotor info`` on the defaults estimates the file sizes by arithmetic: no
-    scipy.signal (the PSDs), no matplotlib, numba, xarray or HDF5."""
+    scipy.signal (the PSDs), no matplotlib, numba, xarray or HDF5; and no scipy.special,
+    scipy.linalg or scipy.constants (the dumbbell's polarizability reads its log-factorials
+    from bodies.log_gamma, the constants come from nanorotor.constants)."""
     script = textwrap.dedent(
         f"""
         import sys

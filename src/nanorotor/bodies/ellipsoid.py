@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.special import elliprd
 
 from .. import constants as sc
 from ._checks import check_density, check_index, check_positive
@@ -43,6 +42,8 @@ def _semi_axes(semi_axes) -> tuple[float, float, float]:
 def depolarization_factors(semi_axes) -> tuple[float, float, float]:
     """(L_1, L_2, L_3) (dimensionless, sum 1) of the ellipsoid with semi-axes (a1, a2, a3),
     ``L_i = (a1 a2 a3 / 3) R_D(a_j^2, a_k^2, a_i^2)`` (Carlson's elliptic integral R_D)."""
+    from scipy.special import elliprd  # here: not needed by the defaults' dumbbell
+
     a = _semi_axes(semi_axes)
     scale = max(a)
     a = tuple(x / scale for x in a)  # dimensionless, O(1) arguments

@@ -46,7 +46,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import gammaln, sph_harm_y
+
+from .log_gamma import gammaln  # scipy's floats, without importing scipy.special
 
 __all__ = [
     "MultipoleSolution",
@@ -67,6 +68,8 @@ __all__ = [
 def solid_harmonic_basis(n, m, theta, phi) -> np.ndarray:
     """Y_n^m(theta, phi) = sqrt((n-|m|)!/(n+|m|)!) P_n^|m|(cos theta) e^(i m phi) (no
     Condon-Shortley phase; Y_n^-m = conj(Y_n^m)), from scipy's orthonormal harmonics."""
+    from scipy.special import sph_harm_y  # here: a dimer's translations are on its axis
+
     n = np.asarray(n)
     m = np.asarray(m)
     sign = np.where(m > 0, (-1.0) ** np.abs(m), 1.0)
