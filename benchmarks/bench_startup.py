@@ -9,6 +9,9 @@ table gives the median, min and max wall time:
 * ``--version``, ``info``, ``info --json``;
 * ``run --output <tmp> --overwrite --quiet`` on the built-in defaults (100 trajectories x 1 ms,
   figures and netCDF file included), with the numba cache warm (one unmeasured run first);
+* with ``--figure-process``: the same run twice more, its figures drawn by a child process
+  always (``NANOROTOR_FIGURE_PROCESS=1``) and never (``0``, in the run's own process); without
+  the variable a run starts the child only where a core is free (``nanorotor.run_figures``);
 * with ``--cold``: the same run with an empty numba cache, ``NUMBA_CACHE_DIR`` pointing at a
   fresh temporary folder each time (the package's own cache is not touched; the units cache,
   ``NANOROTOR_UNITS_CACHE``, is a fresh file there too), and the compile time the run reports
@@ -20,7 +23,12 @@ on a shared machine the wall time grows with the other work, the CPU time much l
 ``--breakdown`` adds, in one fresh process each: the slowest imports of ``info`` and of ``run``
 (``python -X importtime``, cumulative), the time each kernel of a default run takes to load
 from the numba cache (``Cache.load_overload``, per kernel) or to compile, and the parts of a
-default run (config, size estimate, ensemble, figures).
+default run (config, size estimate, ensemble, figures). From the tree whose run draws its
+figures in a process of their own (``nanorotor.run_figures``): the wait for that process after
+the file is written, then, for reference, the same figures drawn in the measuring process.
+
+The header says whether ``PYTHONDONTWRITEBYTECODE`` is set: then the source tree's modules
+have no ``.pyc`` files and are compiled at every start (a wheel install has them).
 
 The machine is shared: the load average (``/proc/loadavg``) is printed beside each row.
 """
@@ -173,12 +181,23 @@ T['import cli'] = time.perf_counter() - t
 t = time.perf_counter()
 cli._file_sizes(cfg)
 T['size estimate'] = time.perf_counter() - t
+try:  # the figures in a process of their own, started with the run (as `nanorotor run`)
+    from nanorotor.run_figures import FigureJob, FigureProcess
+    painter = FigureProcess()
+except ImportError:  # the trees before: the figures drawn in this process, below
+    painter = None
 t = time.perf_counter()
 from nanorotor.ensemble import run_ensemble
 T['import ensemble'] = time.perf_counter() - t
 t = time.perf_counter()
 run_ensemble(cfg, out)
 T['run_ensemble (kernels, chunks, netCDF)'] = time.perf_counter() - t
+if painter is not None:
+    child = painter._proc is not None  # started where a core was free (or as told)
+    t = time.perf_counter()
+    painter.draw(FigureJob(out, out[:-3], cfg.environment.temperature, True))
+    what = 'wait for their process' if child else 'drawn here (no child: no core was free)'
+    T[f'figures: {what} (the run ends here)'] = time.perf_counter() - t
 t = time.perf_counter()
 try:  # the figures read the file with h5netcdf
     from nanorotor.plots import open_results, plot_run_summary, plot_single_trajectory
@@ -198,6 +217,8 @@ with open_results(out) as ds:
     T['figure 2 (trajectory 0)'] = time.perf_counter() - t
 for k, v in T.items():
     print(f'  {v:6.3f} s  {k}')
+    if k.startswith('figures: '):
+        print('  for reference, the same figures drawn in this process:')
 for name, dt, hit in loads:
     print(f'  {dt:6.3f} s  cache {"load" if hit else "miss"}: {name}')
 for name, dt in compiles:
@@ -211,6 +232,9 @@ def main() -> None:
     ap.add_argument("--cold", action="store_true", help="also the first run, empty numba cache")
     ap.add_argument("--cold-repeat", type=int, default=None, help="cold runs (default --repeat)")
     ap.add_argument("--breakdown", action="store_true", help="imports, cache loads, run parts")
+    ap.add_argument(
+        "--figure-process", action="store_true", help="also the run with its figures' child on/off"
+    )
     ap.add_argument("--skip-warm", action="store_true", help="only --cold / --breakdown")
     args = ap.parse_args()
     import nanorotor
@@ -222,6 +246,8 @@ def main() -> None:
         f"python {sys.version.split()[0]}; {os.cpu_count()} cores ({cpu}); "
         f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}"
     )
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        print("PYTHONDONTWRITEBYTECODE is set: modules without a .pyc are compiled at each start")
     with tempfile.TemporaryDirectory(prefix="bench_startup_") as d:
         tmp = Path(d)
         out = str(tmp / "r.nc")
@@ -235,6 +261,10 @@ def main() -> None:
             measure("`nanorotor info`", [*CLI, "info"], args.repeat, cwd=d)
             measure("`nanorotor info --json`", [*CLI, "info", "--json"], args.repeat, cwd=d)
             measure("`nanorotor run` (defaults, warm cache)", run, args.repeat, cwd=d)
+            if args.figure_process:
+                for value, how in (("1", "in a child process"), ("0", "in the run's process")):
+                    env = {**os.environ, "NANOROTOR_FIGURE_PROCESS": value}
+                    measure(f"`nanorotor run`, figures {how}", run, args.repeat, env=env, cwd=d)
         if args.cold:
             walls, cpus, loads, notes = [], [], [], []
             for _ in range(args.cold_repeat or args.repeat):

@@ -49,13 +49,25 @@ def test_python_dash_m_nanorotor_runs_the_command_line():
     assert proc.stdout.strip() == f"nanorotor {__version__}"
 
 
-HEAVY = ("scipy.signal", "scipy.integrate", "matplotlib", "numba", "xarray", "h5netcdf")
+HEAVY = (
+    "scipy.signal",
+    "scipy.integrate",
+    "scipy.special",
+    "scipy.linalg",
+    "scipy.constants",
+    "matplotlib",
+    "numba",
+    "xarray",
+    "h5netcdf",
+)
 
 
 @pytest.mark.parametrize("args", [["info"], ["info", "--json"]])
 def test_info_does_not_import_the_heavy_packages(args):
     """``nanorotor info`` on the defaults estimates the file sizes by arithmetic: no
-    scipy.signal (the PSDs), no matplotlib, numba, xarray or HDF5."""
+    scipy.signal (the PSDs), no matplotlib, numba, xarray or HDF5; and no scipy.special,
+    scipy.linalg or scipy.constants (the dumbbell's polarizability reads its log-factorials
+    from bodies.log_gamma, the constants come from nanorotor.constants)."""
     script = textwrap.dedent(
         f"""
         import sys
@@ -278,3 +290,81 @@ def test_info_on_a_warm_units_cache_does_not_import_pint(tmp_path):
     assert first.stdout.strip().endswith("PINT True")
     assert second.stdout.strip().endswith("PINT False")
     assert first.stdout.replace("PINT True", "") == second.stdout.replace("PINT False", "")
+
+
+# -- the run's figures in a process of their own ------------------------------------------
+
+SMALL_DEFAULTS = """
+[run]
+trajectories = 4
+duration = "50 us"
+"""
+
+
+@pytest.mark.parametrize("child", ["1", "0"])
+def test_run_draws_its_figures_in_a_process_of_their_own(tmp_path, child):
+    """With a child process for the figures (NANOROTOR_FIGURE_PROCESS=1; by default only where
+    a core is free) ``nanorotor run`` imports no matplotlib; without one (0) it draws them
+    itself. Either way the PNGs are the bytes drawn in this process from the same file. The
+    defaults' variables with fewer, shorter trajectories: the kernel of a default run."""
+    from nanorotor.run_figures import PROCESS_ENV, FigureJob, draw
+
+    cfg = tmp_path / "small.toml"
+    cfg.write_text(SMALL_DEFAULTS)
+    out = tmp_path / "r.nc"
+    script = textwrap.dedent(
+        f"""
+        import sys
+        from nanorotor.cli import app
+        try:
+            app(["run", {str(cfg)!r}, "-o", {str(out)!r}, "-q"])
+        except SystemExit as exc:
+            assert not exc.code, exc.code
+        print("LOADED", [m for m in ("matplotlib", "PIL") if m in sys.modules])
+        """
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script],
+        env=_env(**{PROCESS_ENV: child}),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr
+    loaded = "[]" if child == "1" else "['matplotlib', 'PIL']"
+    assert proc.stdout.strip().splitlines()[-1] == f"LOADED {loaded}"
+    job = FigureJob(str(out), str(tmp_path / "here"), 300.0, trajectory=True)
+    here = draw(job)
+    assert [p.name for p in here] == ["here_energy.png", "here_trajectory0.png"]
+    for mine, theirs in zip(here, ("r_energy.png", "r_trajectory0.png"), strict=True):
+        assert mine.read_bytes() == (tmp_path / theirs).read_bytes(), theirs
+
+
+def test_a_core_is_free_reads_the_running_count(monkeypatch):
+    from nanorotor import run_figures
+
+    assert isinstance(run_figures.a_core_is_free(), bool)
+    monkeypatch.setenv(run_figures.PROCESS_ENV, "0")
+    assert run_figures.FigureProcess()._proc is None  # draws in this process
+
+
+def test_figure_process_without_a_job_ends_and_a_failed_one_raises(tmp_path, capfd, monkeypatch):
+    """A child that got no job is ended on leaving the ``with`` block (the run failed); one
+    that reads the end of its stdin exits without drawing; a failed job raises."""
+    from nanorotor.run_figures import PROCESS_ENV, FigureJob, FigureProcess
+
+    monkeypatch.setenv(PROCESS_ENV, "1")
+
+    with FigureProcess() as idle:
+        child = idle._proc
+    assert child is not None and child.returncode is not None
+    orphan = FigureProcess()._proc
+    orphan.stdin.close()  # what the child sees when the parent dies
+    assert orphan.wait(timeout=120) == 0 and orphan.stdout.read() == ""
+    orphan.stdout.close()
+    assert list(tmp_path.iterdir()) == []
+    missing = FigureJob(str(tmp_path / "missing.nc"), str(tmp_path / "m"), 300.0, False)
+    with pytest.raises(RuntimeError, match="drawing the figures of .*missing.nc failed"):
+        FigureProcess().draw(missing)
+    assert "missing.nc" in capfd.readouterr().err  # the child's traceback
+    assert not (tmp_path / "m_energy.png").exists()

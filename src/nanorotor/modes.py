@@ -31,8 +31,8 @@ from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import constants as sc
 
+from . import constants as sc
 from .models import rigid as rg
 
 if TYPE_CHECKING:  # pragma: no cover

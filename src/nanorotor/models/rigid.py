@@ -35,8 +35,8 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..feedback.parametric import FeedbackLaw
 from ..feedback.signals import Signal
 from .quaternions import (

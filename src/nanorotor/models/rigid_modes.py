@@ -11,8 +11,8 @@ import math
 from itertools import permutations
 
 import numpy as np
-from scipy import constants as sc
 
+from .. import constants as sc
 from ..streams import initial_generator
 from .quaternions import rotation_matrix
 from .rigid import RigidRotor, lab_polarizability, parse_rigid_signal, potential_excess
