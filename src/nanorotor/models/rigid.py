@@ -39,7 +39,8 @@ import numpy as np
 from .. import constants as sc
 from ..feedback.parametric import FeedbackLaw
 from ..feedback.signals import Signal
-from .quaternions import (
+from . import quaternions as _quaternions
+from .quaternions import (  # noqa: F401  (re-exported: part of this model's API)
     normalize_quaternion,
     quaternion_conjugate,
     quaternion_from_matrix,
@@ -54,12 +55,7 @@ __all__ = [
     "RIGID_SIGNALS",
     "RigidRotor",
     "RigidFeedback",
-    "normalize_quaternion",
-    "quaternion_multiply",
-    "quaternion_conjugate",
-    "rotation_matrix",
-    "quaternion_from_matrix",
-    "quaternion_rate",
+    *_quaternions.__all__,
     "parse_rigid_signal",
     "lab_polarizability",
     "potential",
@@ -77,21 +73,6 @@ __all__ = [
     "rhs",
     "kinetic_energy",
     "energy",
-    "equilibrium_rotations",
-    "potential_hessian",
-    "lab_inertia",
-    "libration_frequencies",
-    "libration_modes",
-    "closed_form_libration_frequencies",
-    "linearised_matrix",
-    "normal_mode_frequencies",
-    "small_rotation",
-    "mode_energies",
-    "FREE_AXIS_RATIO",
-    "signal_gradients",
-    "mode_cooling_coefficients",
-    "thermal_states",
-    "canonical_mean_potential",
 ]
 
 #: the ideal signal terms of a rigid body, in the order a combined signal sums them
@@ -638,7 +619,8 @@ def energy(rotor: RigidRotor, q: np.ndarray, pi: np.ndarray) -> np.ndarray:
 
 # the small-angle theory and the sampler (models/rigid_modes.py), part of this model's API;
 # imported last: that module builds on the definitions above
-from .rigid_modes import (  # noqa: E402
+from . import rigid_modes as _rigid_modes  # noqa: E402
+from .rigid_modes import (  # noqa: E402, F401  (re-exported)
     FREE_AXIS_RATIO,
     canonical_mean_potential,
     closed_form_libration_frequencies,
@@ -655,3 +637,5 @@ from .rigid_modes import (  # noqa: E402
     small_rotation,
     thermal_states,
 )
+
+__all__ += _rigid_modes.__all__
