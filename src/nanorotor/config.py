@@ -76,6 +76,8 @@ Pressure = _quantity("Pa")
 NoisePSD = _quantity("1/s^2/Hz")
 ElectricField = _quantity("V/m")
 Rate = _quantity("1/s")
+AnglePSD = _quantity("1/Hz")  # rad^2/Hz (two-sided; radians are dimensionless)
+Torque = _quantity("N*m")
 
 
 class _Section(BaseModel):
@@ -286,6 +288,89 @@ class FeedbackConfig(_Section):
     delay: Time = Field(default=0.0, ge=0)
     detector: Literal["ideal", "pbs45", "split"] = "ideal"
     clip_modulation: bool = True
+    # the measured loop's laws ([measurement]; nanorotor.control, docs/feedback.md)
+    law: Literal["parametric", "cold-damping", "lqg"] | None = None
+    estimator: Literal["none", "kalman", "bandpass"] | None = None
+    #: cold damping's gamma_fb (1/s): one value, one per mode x, y, z, or "optimal"
+    damping: Rate | Literal["optimal"] | list[Rate] | None = None
+    #: LQG's control cost rho (dimensionless, > 0), one per mode, or "optimal"
+    control_cost: float | Literal["optimal"] | list[float] | None = None
+    actuator: Literal["torque", "polarization"] | None = None
+    max_torque: Torque | None = Field(default=None, gt=0)
+    #: the modes (lab axes) the law acts on (default: every confined one the actuator reaches)
+    modes: list[Literal["x", "y", "z"]] | None = None
+    #: the band-pass estimator's width Delta (1/s; default omega_k / 10)
+    bandpass_width: Rate | None = Field(default=None, gt=0)
+
+    @property
+    def linear(self) -> bool:
+        """Whether the law is a linear one of the measured loop (cold damping, LQG)."""
+        return self.law in ("cold-damping", "lqg")
+
+    @model_validator(mode="after")
+    def _linear_law(self) -> FeedbackConfig:
+        law = self.law or "parametric"
+        loop_keys = ("damping", "control_cost", "actuator", "max_torque", "modes")
+        if not self.linear:
+            given = [k for k in loop_keys if getattr(self, k) is not None]
+            if given:
+                raise ValueError(
+                    f"feedback.{given[0]} belongs to a linear law: set feedback.law = "
+                    f"'cold-damping' or 'lqg' (got law = {law!r})"
+                )
+            if self.estimator not in (None, "none"):
+                raise ValueError(
+                    f"feedback.estimator = {self.estimator!r} estimates the modes for a linear "
+                    f"law: set feedback.law = 'cold-damping' or 'lqg' (parametric feedback acts "
+                    "on q q' of the orientation)"
+                )
+            return self
+        if self.estimator in (None, "none"):
+            raise ValueError(
+                f"feedback.law = {law!r} acts on an estimate of the modes: set "
+                "feedback.estimator = 'kalman' (or 'bandpass' for cold damping)"
+            )
+        if law == "lqg" and self.estimator != "kalman":
+            raise ValueError(
+                f"feedback.law = 'lqg' is the LQR gain on the Kalman estimate: set "
+                f"feedback.estimator = 'kalman' (got {self.estimator!r})"
+            )
+        if law == "lqg" and self.damping is not None:
+            raise ValueError("feedback.damping is cold damping's gain; LQG takes control_cost")
+        if law == "cold-damping" and self.control_cost is not None:
+            raise ValueError("feedback.control_cost is LQG's; cold damping takes damping")
+        for key in ("damping", "control_cost"):
+            v = getattr(self, key)
+            vals = v if isinstance(v, list) else [v]
+            if isinstance(v, list) and len(v) != 3:
+                raise ValueError(
+                    f"feedback.{key} takes one value, 'optimal', or three (modes x, y, z); "
+                    f"got {len(v)}"
+                )
+            for x in vals:
+                if isinstance(x, float | int) and not (math.isfinite(x) and x > 0):
+                    raise ValueError(f"feedback.{key} must be > 0 or 'optimal', got {v!r}")
+        if self.signal != "none" or self.strength > 0 or self.schedule:
+            raise ValueError(
+                f"feedback.law = {law!r} replaces parametric feedback: remove feedback.signal, "
+                "strength and schedule"
+            )
+        if self.delay > 0 or self.detection_noise > 0 or self.detector != "ideal":
+            raise ValueError(
+                f"feedback.law = {law!r}: delay, detection_noise and detector belong to "
+                "parametric feedback (the measured loop's noise is [measurement]; its delay is "
+                "not implemented yet)"
+            )
+        return self
+
+    def gain(self) -> float | tuple[float | None, ...] | None:
+        """The law's gain for nanorotor.control.loop.measured_loop (None: the optimum)."""
+        v = self.damping if self.law == "cold-damping" else self.control_cost
+        if v is None or v == "optimal":
+            return None
+        if isinstance(v, list):
+            return tuple(None if x == "optimal" else float(x) for x in v)
+        return float(v)
 
     @model_validator(mode="after")
     def _detector_signal(self) -> FeedbackConfig:
@@ -365,6 +450,34 @@ class EnvironmentConfig(_Section):
 
 class NoiseConfig(_Section):
     shot_noise: StrictBool = False
+
+
+class MeasurementConfig(_Section):
+    """``[measurement]``: the record of the librations y_k = theta_k + imprecision (issue 23,
+    docs/feedback.md), at the quantum limit of ``efficiency`` eta (0 < eta <= 1), or with the
+    two-sided ``imprecision`` S_imp (rad^2/Hz; one value or one per mode x, y, z). Its
+    backaction, the photon recoil, is on with it (noise.shot_noise)."""
+
+    efficiency: float | None = Field(default=None, gt=0, le=1)
+    imprecision: AnglePSD | list[AnglePSD] | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> MeasurementConfig:
+        if (self.efficiency is None) == (self.imprecision is None):
+            raise ValueError(
+                "[measurement] takes efficiency (the quantum limit at that detection "
+                "efficiency) or imprecision (S_imp in rad^2/Hz): one of the two"
+            )
+        imp = self.imprecision
+        vals = imp if isinstance(imp, list) else [] if imp is None else [imp]
+        if isinstance(imp, list) and len(imp) != 3:
+            raise ValueError(
+                f"measurement.imprecision takes one value or three (modes x, y, z), got {len(imp)}"
+            )
+        for v in vals:
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"measurement.imprecision must be > 0 (rad^2/Hz), got {imp!r}")
+        return self
 
 
 class InitialConfig(_Section):
@@ -579,6 +692,7 @@ class Config(_Section):
     feedback: FeedbackConfig = Field(default_factory=FeedbackConfig)
     environment: EnvironmentConfig = Field(default_factory=EnvironmentConfig)
     noise: NoiseConfig = Field(default_factory=NoiseConfig)
+    measurement: MeasurementConfig | None = None
     initial: InitialConfig | None = None
     run: RunConfig = Field(default_factory=RunConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
@@ -642,6 +756,34 @@ class Config(_Section):
         from .engines import choose_engine
 
         return choose_engine(self)
+
+    @model_validator(mode="after")
+    def _measured_loop(self) -> Config:
+        fb = self.feedback
+        if fb.linear and self.measurement is None:
+            raise ValueError(
+                f"feedback.law = {fb.law!r} acts on a measurement: add [measurement] with "
+                "efficiency (0 < eta <= 1) or imprecision"
+            )
+        if self.measurement is not None and not fb.linear:
+            raise ValueError(
+                "[measurement] feeds a linear law: set feedback.law = 'cold-damping' or 'lqg' "
+                "(parametric feedback on the record is not implemented yet)"
+            )
+        wanted = {"record", "estimate", "estimate_rate"} & set(self.output.variables)
+        if wanted and self.measurement is None:
+            raise ValueError(
+                f"output.variables {', '.join(sorted(wanted))} are the measured loop's: add "
+                "[measurement] and a linear feedback.law"
+            )
+        if self.measurement is not None and self.run.method == "reference":
+            raise ValueError(
+                "[measurement] needs run.method = 'fast' (the reference routes have no "
+                "measured loop)"
+            )
+        if fb.linear:
+            self._rigid_system()  # the loop's own checks (modes, actuator), as ValueErrors
+        return self
 
     @model_validator(mode="after")
     def _detector_needs_linear(self) -> Config:
@@ -727,7 +869,8 @@ class Config(_Section):
 
     def _environment(self) -> Environment:
         env = self.environment
-        return Environment(env.pressure, env.gas_temperature, env.gas, self.noise.shot_noise)
+        shot = self.noise.shot_noise or self.measurement is not None  # the record's backaction
+        return Environment(env.pressure, env.gas_temperature, env.gas, shot)
 
     def _rigid_system(self) -> RigidSystem:
         from .models.rigid import RigidFeedback
@@ -751,7 +894,7 @@ class Config(_Section):
             from .feedback.rigid_detector import rigid_detector_form
 
             form = rigid_detector_form(fb.detector, particle=particle, trap=trap)
-        return RigidSystem(
+        system = RigidSystem(
             particle,
             trap,
             RigidFeedback(
@@ -769,6 +912,25 @@ class Config(_Section):
             self._environment(),
             None if damping is None else tuple(damping),
         )
+        if not fb.linear or self.measurement is None:
+            return system
+        from .control.loop import measured_loop
+
+        ms = self.measurement
+        imp = ms.imprecision
+        loop = measured_loop(
+            system,
+            law=fb.law,
+            estimator=fb.estimator,
+            efficiency=ms.efficiency,
+            imprecision=tuple(imp) if isinstance(imp, list) else imp,
+            gain=fb.gain(),
+            modes=None if fb.modes is None else tuple(fb.modes),
+            actuator=fb.actuator or "torque",
+            max_torque=fb.max_torque,
+            bandpass_width=fb.bandpass_width,
+        )
+        return system.replace(loop=loop)
 
     @property
     def n_samples(self) -> int:

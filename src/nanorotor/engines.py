@@ -101,6 +101,19 @@ FEATURES: tuple[Feature, ...] = (
         ),
     ),
     Feature(
+        "[measurement] with feedback.law = 'cold-damping' or 'lqg', output 'record', "
+        "'estimate', 'estimate_rate'",
+        False,
+        True,
+        "the measured loop runs in the general kernel, on the modes of the one small-angle "
+        "theory (a symmetric top runs it there)",
+        lambda c: (
+            c.measurement is not None
+            or c.feedback.linear
+            or bool({"record", "estimate", "estimate_rate"} & set(c.output.variables))
+        ),
+    ),
+    Feature(
         "initial.quaternion with the symmetry axis along lab z (beta = 0 or pi)",
         False,
         True,

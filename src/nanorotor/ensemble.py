@@ -43,7 +43,7 @@ from .safety import (
 )
 from .system import System
 from .thermal import EulerStates, fixed_states, thermal_states
-from .variables import TRAJECTORY_VARIABLES
+from .variables import LOOP_VARIABLES, TRAJECTORY_VARIABLES
 
 __all__ = [
     "run_ensemble",
@@ -156,8 +156,10 @@ def integrate_rigid_states(
     times: np.ndarray,
     workers: int = 1,
     indices=None,
+    loop_out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(q, pi) samples (N, S, 4), (N, S, 3) of a general body's states (q0, pi0)."""
+    """(q, pi) samples (N, S, 4), (N, S, 3) of a general body's states (q0, pi0); a measured
+    loop's record and estimates into ``loop_out`` (N, S, 9) when given."""
     q0, pi0 = states
     idx = np.arange(len(q0)) if indices is None else np.atleast_1d(indices)
     noisy = system.environment.active
@@ -173,7 +175,8 @@ def integrate_rigid_states(
     from .integrators.fast_rigid import integrate_rigid_fast
     from .streams import noise_rng_states
 
-    rng = noise_rng_states(config.run.seed, idx) if noisy or detected else None
+    loop = getattr(system, "loop", None)
+    rng = noise_rng_states(config.run.seed, idx) if noisy or detected or loop else None
     return integrate_rigid_fast(
         system.rotor,
         system.feedback,
@@ -188,6 +191,8 @@ def integrate_rigid_states(
         integrator=config.run.integrator,
         kinetic=rigid_kinetic(config),
         max_rate=rigid_max_rate(config, system),
+        loop=loop,
+        loop_out=loop_out,
     )
 
 
@@ -233,11 +238,25 @@ def trajectory_observables(
     either kind of body."""
     system = config.system()
     times = config.sample_times()
-    states = initial_states(config, system, indices)
-    a, b = integrate_states(config, system, states, times, workers=workers, indices=indices)
+    a, b, loop = _samples(config, system, times, indices, workers)
     if isinstance(system, RigidSystem):
-        return rigid_observables(a, b, system, times, config.output.variables)
+        return rigid_observables(a, b, system, times, config.output.variables, loop=loop)
     return observables(a, b, system, times, config.output.variables)
+
+
+def _samples(config: Config, system, times: np.ndarray, indices, workers: int):
+    """(a, b, loop) of trajectories ``indices``: the state samples of .integrate_states and the
+    measured loop's (N, S, 9) record and estimates when the config writes any (else None)."""
+    states = initial_states(config, system, indices)
+    loop = None
+    if isinstance(system, RigidSystem) and set(LOOP_VARIABLES) & set(config.output.variables):
+        loop = np.empty((len(states[0]), times.size, 9))
+        a, b = integrate_rigid_states(
+            config, system, states, times, workers, indices, loop_out=loop
+        )
+        return a, b, loop
+    a, b = integrate_states(config, system, states, times, workers=workers, indices=indices)
+    return a, b, loop
 
 
 def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
@@ -249,9 +268,8 @@ def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[
         return trajectory_observables(config, indices, workers)
     system = config.system()
     times = config.sample_times()
-    states = initial_states(config, system, indices)
-    a, b = integrate_states(config, system, states, times, workers=workers, indices=indices)
-    return chunk_outputs(config, system, a, b, times, np.atleast_1d(indices))
+    a, b, loop = _samples(config, system, times, indices, workers)
+    return chunk_outputs(config, system, a, b, times, np.atleast_1d(indices), loop=loop)
 
 
 def file_attrs(config: Config) -> dict:

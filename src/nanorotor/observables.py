@@ -56,7 +56,12 @@ def observables(
 
 
 def rigid_observables(
-    q: np.ndarray, pi: np.ndarray, system, times: np.ndarray, variables=None
+    q: np.ndarray,
+    pi: np.ndarray,
+    system,
+    times: np.ndarray,
+    variables=None,
+    loop: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Per-sample observables of a general body's (q, pi) samples (N, S, 4), (N, S, 3).
 
@@ -68,7 +73,9 @@ def rigid_observables(
     free axis; docs/modes.md). Over trajectory: ``omega3`` the initial body angular velocity
     along e1 (conserved only for a symmetric top about e1) and ``clip_count`` the samples at
     which 1 + chi R_f^2 q q' < 0 (m clipped to 0; q q' the loop's measured signal, ideal or
-    the detector's)."""
+    the detector's). ``loop`` (N, S, 9): a measured loop's record, estimated angles and rates
+    per mode (nanorotor.integrators.rigid_kernel), for ``record``, ``estimate`` and
+    ``estimate_rate`` (docs/feedback.md)."""
     from .models import rigid
 
     names = set(variables) if variables is not None else set(SERIES_VARIABLES)
@@ -87,6 +94,9 @@ def rigid_observables(
 
         energy = out["mode_energy"] if "mode_energy" in out else rigid.mode_energies(rotor, q, pi)
         out["occupation"] = occupation_from_energy(energy, rigid.libration_modes(rotor)[0])
+    for j, name in enumerate(("record", "estimate", "estimate_rate")):
+        if name in names and loop is not None:
+            out[name] = np.ascontiguousarray(loop[:, :, 3 * j : 3 * j + 3])
     out["omega3"] = (pi[:, 0] / rotor.inertia) @ rotor.long_axis
     if fb.active:
         chi = fb.strength_at(times)

@@ -153,6 +153,8 @@ class RigidSystem:
     temperature: float = 300.0
     environment: Environment = field(default_factory=Environment)
     rotational_damping: tuple[float, float, float] | None = None
+    #: the measured feedback loop (nanorotor.control.loop.MeasuredLoop; None: none)
+    loop: object | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.temperature) and self.temperature > 0):

@@ -10,6 +10,7 @@ __all__ = [
     "SERIES_VARIABLES",
     "SYMMETRIC_TOP_VARIABLES",
     "RIGID_ONLY_VARIABLES",
+    "LOOP_VARIABLES",
     "REDUCIBLE_COMPONENT_VARIABLES",
     "TRAJECTORY_VARIABLES",
     "VARIABLE_ATTRS",
@@ -28,13 +29,22 @@ SYMMETRIC_TOP_VARIABLES: tuple[str, ...] = (
 )
 #: variables of general bodies only (the symmetric-top engine does not track the spin angle)
 RIGID_ONLY_VARIABLES: tuple[str, ...] = ("quaternion", "mode_energy", "occupation")
+#: variables of a measured loop ([measurement]; nanorotor.control): the record and the estimate
+LOOP_VARIABLES: tuple[str, ...] = ("record", "estimate", "estimate_rate")
 #: variables over (trajectory, time[, component]) that ``[output] variables`` may select
-SERIES_VARIABLES: tuple[str, ...] = (*SYMMETRIC_TOP_VARIABLES, *RIGID_ONLY_VARIABLES)
+SERIES_VARIABLES: tuple[str, ...] = (
+    *SYMMETRIC_TOP_VARIABLES,
+    *RIGID_ONLY_VARIABLES,
+    *LOOP_VARIABLES,
+)
 #: series with a trailing dimension: its name and the coordinate's labels
 COMPONENTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "quaternion": ("component", ("w", "x", "y", "z")),
     "mode_energy": ("mode", ("x", "y", "z")),
     "occupation": ("mode", ("x", "y", "z")),
+    "record": ("mode", ("x", "y", "z")),
+    "estimate": ("mode", ("x", "y", "z")),
+    "estimate_rate": ("mode", ("x", "y", "z")),
 }
 #: series with components that ``statistics``, ``final`` and ``psd`` reduce per component
 REDUCIBLE_COMPONENT_VARIABLES: tuple[str, ...] = ("occupation",)
@@ -64,6 +74,19 @@ VARIABLE_ATTRS: dict[str, dict[str, str]] = {
         "units": "1",
         "long_name": "phonons n_k = E_k/(hbar omega_k) - 1/2 of the librations about lab x, y, "
         "z (docs/modes.md Eq. M3; NaN for a free axis)",
+    },
+    "record": {
+        "units": "rad",
+        "long_name": "the measurement record y_k = theta_k + imprecision of the modes about lab "
+        "x, y, z, at the sample's time (docs/feedback.md; NaN for a mode not measured)",
+    },
+    "estimate": {
+        "units": "rad",
+        "long_name": "the loop's estimate of the mode angles theta_k (docs/feedback.md)",
+    },
+    "estimate_rate": {
+        "units": "rad/s",
+        "long_name": "the loop's estimate of the mode rates theta_k' (docs/feedback.md)",
     },
     "omega3": {
         "units": "rad/s",

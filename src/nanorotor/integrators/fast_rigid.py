@@ -308,8 +308,11 @@ def rigid_kernel_parameters(
     integrator: Composition | str | None = None,
     noise: RigidNoise | None = None,
     kinetic: str | None = None,
+    loop=None,
+    temperature: float = 300.0,
 ):
-    """The kernel's parameter record (.rigid_kernel.RigidKernelParameters)."""
+    """The kernel's parameter record (.rigid_kernel.RigidKernelParameters); ``loop``: a
+    :class:`nanorotor.control.loop.MeasuredLoop`, designed at the step ``dt``."""
     from .rigid_exact import canonical_frame
     from .rigid_kernel import RigidKernelParameters
 
@@ -382,7 +385,22 @@ def rigid_kernel_parameters(
         delay=delay_steps,
         detector=detector,
         has_detector=has_detector,
+        **(loop.kernel_arrays(dt, temperature) if loop is not None else _NO_LOOP),
     )
+
+
+#: the kernel's loop fields without a measured loop
+_NO_LOOP = {
+    "ctl": False,
+    "ctl_r0": np.eye(3).ravel(),
+    "ctl_free": -1,
+    "ctl_angle": np.zeros(9),
+    "ctl_torque": np.zeros(9),
+    "ctl_coef": np.zeros((3, 16)),
+    "ctl_sigma": np.zeros(3),
+    "ctl_tmax": math.inf,
+    "ctl_kalman": np.zeros((3, 13)),
+}
 
 
 def integrate_rigid_fast(
@@ -400,6 +418,8 @@ def integrate_rigid_fast(
     integrator: Composition | str | None = None,
     kinetic: str | None = None,
     max_rate: float | None = 0.0,
+    loop=None,
+    loop_out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(q, pi) samples, (N, S, 4) and (N, S, 3), at equally spaced ``times`` (s; times[0] is the
     time of the initial states q0 (N, 4), pi0 (N, 3) kg m^2/s, body frame).
@@ -419,7 +439,14 @@ def integrate_rigid_fast(
     nanorotor.streams.noise_rng_states; advanced in place); ``integrator``: a composition or its
     name (default blanes-moan-6); ``kinetic``: the drift's splitting (default
     :data:`DEFAULT_KINETIC`). Results depend on neither ``workers`` nor how the ensemble is
-    chunked (a run may be continued from its last sample with times starting there).
+    chunked (a run may be continued from its last sample with times starting there; a measured
+    loop's estimator then restarts from zero).
+
+    ``loop``: a measured feedback loop (:class:`nanorotor.control.loop.MeasuredLoop`, issue 23),
+    designed at the step; it needs ``noise`` with shot noise (its backaction) and
+    ``rng_state``. ``loop_out`` (N, S, 9), when given, receives per sample the record, the
+    estimated angle and the estimated rate of the modes about lab x, y, z (NaN for a mode not
+    measured; .rigid_kernel).
     """
     import numba
 
@@ -440,6 +467,11 @@ def integrate_rigid_fast(
     interval = float(times[1] - times[0])
     if not interval > 0 or not np.allclose(np.diff(times), interval, rtol=1e-9, atol=0.0):
         raise ValueError("times must be increasing and equally spaced")
+    if loop is not None and (noise is None or not noise.shot):
+        raise ValueError(
+            "a measured loop needs the shot noise of its light (its backaction): pass noise "
+            "with a wavelength"
+        )
     if steps_per_period is None and max_rate is None and N > 0:
         from ..models.rigid import energy
 
@@ -465,8 +497,10 @@ def integrate_rigid_fast(
         integrator=integrator,
         noise=noise,
         kinetic=kinetic,
+        loop=loop,
+        temperature=temperature,
     )
-    if params.noise or params.det_sigma > 0:
+    if params.noise or params.det_sigma > 0 or params.ctl:
         if rng_state is None or rng_state.shape != (N, 4) or rng_state.dtype != np.uint64:
             raise ValueError("noise needs rng_state, an (N, 4) uint64 array")
     else:
@@ -480,7 +514,12 @@ def integrate_rigid_fast(
     # compile-time gates (None prunes a feature's code before numba types the kernel)
     noisy = True if params.noise else None
     lab = True if (params.det_sigma > 0 or params.delay > 0 or params.has_detector) else None
-    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, params, noisy, lab)
+    ctl = True if params.ctl else None
+    if loop_out is None:
+        loop_out = np.empty((N, 0, 9))
+    elif loop_out.shape != (N, times.size, 9):
+        raise ValueError(f"loop_out must have shape ({N}, {times.size}, 9), got {loop_out.shape}")
+    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, loop_out, params, noisy, lab, ctl)
     if not math.isfinite(float(np.sum(out_pi))):
         raise RuntimeError("rigid fast integration produced non-finite values")
     if steps_per_period is None and max_rate:  # 0: the rate rule switched off

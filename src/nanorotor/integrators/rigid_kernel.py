@@ -34,6 +34,7 @@ from numba import njit, prange
 from ..feedback.rigid_detector import detector_rate_vector
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 from .history import delayed_weights, history_rows
+from .loop_step import loop_mode, mode_angles, riccati_step
 from .rigid_exact import free_rotation, free_rotation_block
 from .rigid_flows import (
     SERIES_P2,
@@ -92,6 +93,16 @@ class RigidKernelParameters(NamedTuple):
     delay: float  #: feedback delay in steps (0: none)
     detector: np.ndarray  #: the calibrated detector's coefficients (rigid_detector), or zeros
     has_detector: bool  #: the loop measures the detector's signal, not the ideal one
+    # the measured loop of a linear law ([measurement], issue 23; .loop_step)
+    ctl: bool  #: a measured linear loop is on
+    ctl_r0: np.ndarray  #: (9,) the principal equilibrium R0, row-major
+    ctl_free: int  #: the free lab axis at equilibrium (-1: none)
+    ctl_angle: np.ndarray  #: (9,) M, theta = M phi (row-major)
+    ctl_torque: np.ndarray  #: (9,) D, lab torque tau = D T (row-major; column k: mode k)
+    ctl_coef: np.ndarray  #: (3, COEFFICIENTS) each mode's estimator and law (zeros: off)
+    ctl_sigma: np.ndarray  #: (3,) the imprecision's standard deviation per sample (rad)
+    ctl_tmax: float  #: |T_k| <= ctl_tmax (N m)
+    ctl_kalman: np.ndarray  #: (3, KALMAN) each Kalman mode's Riccati data (R = 0: not Kalman)
 
 
 # --------------------------------------------------------------------------------------------
@@ -401,15 +412,71 @@ def _noise_block(S, st, spare, has, use_gas, use_shot, ou, shot, al):
 
 
 # --------------------------------------------------------------------------------------------
+# the measured loop (.loop_step)
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FMV)
+def _loop_block(S, rec, c_r0, c_free, c_ang):
+    """The mode angles theta of every lane into rec[0:3] (the record before its noise)."""
+    qw, qx, qy, qz = S[0], S[1], S[2], S[3]
+    for l in range(qw.shape[0]):
+        u0, u1, u2, v0, v1, v2, r0, r1, r2 = _rows(qw[l], qx[l], qy[l], qz[l])
+        t0, t1, t2 = mode_angles(u0, u1, u2, v0, v1, v2, r0, r1, r2, c_r0, c_free, c_ang)
+        rec[0, l] = t0
+        rec[1, l] = t1
+        rec[2, l] = t2
+
+
+@njit(cache=True, fastmath=_FMV)
+def _loop_laws(st, spare, has, es, tl, rec, c_cf, c_sig, c_tmax, c_tq):
+    """The record y = theta + imprecision, each mode's estimator and law, and the lab torque
+    tl = D T of every lane (rec: y, theta_hat, rate_hat)."""
+    W = es.shape[1]
+    for k in range(3):
+        sig = c_sig[k]
+        if sig == 0.0:  # an unmeasured mode (free, or outside the loop): no record, no torque
+            for l in range(W):
+                rec[k, l] = math.nan
+                rec[3 + k, l] = math.nan
+                rec[6 + k, l] = math.nan
+                tl[k, l] = 0.0
+            continue
+        c = c_cf[k]
+        for l in range(W):
+            y = rec[k, l] + sig * normal(st, spare, has, l)
+            e0, e1, T, n0, n1 = loop_mode(y, es[2 * k, l], es[2 * k + 1, l], c, c_tmax)
+            es[2 * k, l] = n0
+            es[2 * k + 1, l] = n1
+            rec[k, l] = y
+            rec[3 + k, l] = e0
+            rec[6 + k, l] = e1
+            tl[k, l] = T  # the mode torques first, carried to the lab below
+    for l in range(W):
+        T0, T1, T2 = tl[0, l], tl[1, l], tl[2, l]
+        tl[0, l] = c_tq[0] * T0 + c_tq[1] * T1 + c_tq[2] * T2
+        tl[1, l] = c_tq[3] * T0 + c_tq[4] * T1 + c_tq[5] * T2
+        tl[2, l] = c_tq[6] * T0 + c_tq[7] * T1 + c_tq[8] * T2
+
+
+# --------------------------------------------------------------------------------------------
 # the kernel
 # --------------------------------------------------------------------------------------------
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
-def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
+def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
     initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
     p: :class:`RigidKernelParameters`.
+
+    The measured loop (p.ctl, .loop_step): once per step, at its start, each lane records the
+    mode angles with their imprecision, runs each mode's estimator and law, and holds the lab
+    torque D T over the step (added to every kick: the kicks are at fixed q, so they add).
+    out_loop (N, S, 9) receives per sample the record y, theta_hat and rate_hat of the modes
+    (lab x, y, z) measured at the sample's time (the last sample: one more measurement after
+    the run), when its second dimension is S (else it is left alone: pass (N, 0, 9)). The
+    estimator starts from zero: a run continued from its last sample restarts the filter.
 
     Lab feedback, as in the symmetric top's kernel (.kernel): p.det_sigma > 0 adds white noise
     of standard deviation det_sigma (1/s) to the measured q q' = c0 . pi once per step (held
@@ -475,12 +542,22 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
     dcoef = p.detector
     detq = p.has_detector
     bounded = m_lo > 0.0 or m_hi < math.inf
+    use_ctl = p.ctl
+    c_r0 = p.ctl_r0
+    c_free = p.ctl_free
+    c_ang = p.ctl_angle
+    c_tq = p.ctl_torque
+    c_cf = p.ctl_coef
+    c_sig = p.ctl_sigma
+    c_tmax = p.ctl_tmax
+    c_kal = p.ctl_kalman
+    write_loop = out_loop.shape[1] == p.n_samples
     N = q0.shape[0]
     W = _LANES
     nblk = (N + W - 1) // W
     ns = b.shape[0]
     nchi = chi_times.shape[0]
-    sync = noise != 0 or use_det or use_delay  # state needed at every step start
+    sync = noise != 0 or use_det or use_delay or use_ctl  # state needed at every step start
     fsal = a[0] == 0.0 and a[ns] == 0.0
     nhist = history_rows(delay)
     koff = np.empty(ns)  # time offsets (in steps) of the kicks within a step
@@ -528,6 +605,11 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
         has = np.zeros(W, dtype=np.bool_)
         eta = np.zeros(W)  # detection noise of the current step (1/s)
         hist = np.zeros((nhist, W))  # measured q q' at step starts (delay)
+        es = np.zeros((6, W))  # the estimators' states (s0, s1) of modes x, y, z
+        tl = np.zeros((3, W))  # the loop's lab torque over the current step (N m)
+        rec = np.zeros((9, W))  # record, theta_hat, rate_hat of the last measurement
+        cfb = c_cf.copy()  # the block's coefficients (a Kalman mode's follow its Riccati)
+        ric = c_kal[:, 10:13].copy()  # the Kalman modes' predicted covariances
         for l in range(W):
             i = i0 + l if l < m else i0
             qw[l] = q0[i, 0]
@@ -581,6 +663,16 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                                 u0, u1, u2, v0, v1, v2, r0, r1, r2_, e1, e2, wt, inv_i
                             )
                         hist[hrow, l] = cx * px[l] + cy * py[l] + cz * pz[l] + eta[l]
+                if ctl is not None and use_ctl:
+                    _loop_block(S, rec, c_r0, c_free, c_ang)
+                    for k in range(3):
+                        if c_kal[k, 9] > 0.0:
+                            riccati_step(cfb[k], ric[k], c_kal[k])
+                    _loop_laws(st, spare, has, es, tl, rec, cfb, c_sig, c_tmax, c_tq)
+                    if write_loop and _k == 0:
+                        for l in range(m):
+                            for c in range(9):
+                                out_loop[i0 + l, s - 1, c] = rec[c, l]
                 for sub in range(ns + 1):
                     if sub < ns:
                         tau = (a[sub] + pend) * dt
@@ -629,6 +721,13 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                     if merge and sub == ns - 1:
                         kpend = b[sub]
                         continue
+                    if ctl is not None and use_ctl:
+                        for l in range(W):  # the loop's torque, constant in the lab frame
+                            u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
+                            gx, gy, gz = tl[0, l], tl[1, l], tl[2, l]
+                            px[l] += tk * (u0 * gx + v0 * gy + r0 * gz)
+                            py[l] += tk * (u1 * gx + v1 * gy + r1 * gz)
+                            pz[l] += tk * (u2 * gx + v2 * gy + r2_ * gz)
                     if lab is not None and use_delay and not plain:
                         # the delayed measured signal: m constant over the kick
                         j0, j1, j2, j3, h0, h1, h2, h3, have = delayed_weights(
@@ -799,6 +898,15 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, p, noisy, lab):
                 out_pi[i0 + l, s, 0] = px[l]
                 out_pi[i0 + l, s, 1] = py[l]
                 out_pi[i0 + l, s, 2] = pz[l]
+        if ctl is not None and use_ctl and write_loop:  # the last sample's measurement
+            _loop_block(S, rec, c_r0, c_free, c_ang)
+            for k in range(3):
+                if c_kal[k, 9] > 0.0:
+                    riccati_step(cfb[k], ric[k], c_kal[k])
+            _loop_laws(st, spare, has, es, tl, rec, cfb, c_sig, c_tmax, c_tq)
+            for l in range(m):
+                for c in range(9):
+                    out_loop[i0 + l, nsamp - 1, c] = rec[c, l]
         for l in range(m):
             for c in range(4):
                 rng[i0 + l, c] = st[l, c]

@@ -91,13 +91,20 @@ def chunk_outputs(
     L: np.ndarray,
     times: np.ndarray,
     indices: np.ndarray,
+    loop: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The checkpoint arrays of trajectories ``indices`` (contiguous) from their samples: (n, L)
-    of a symmetric top, (q, pi) of a general body (``nanorotor.rigid_system.RigidSystem``)."""
+    of a symmetric top, (q, pi) of a general body (``nanorotor.rigid_system.RigidSystem``);
+    ``loop``: a measured loop's record and estimates (N, S, 9), for its variables."""
     from ..observables import observables, rigid_observables
     from ..rigid_system import RigidSystem
 
-    observe = rigid_observables if isinstance(system, RigidSystem) else observables
+    if isinstance(system, RigidSystem):
+
+        def observe(a, b, system, times, names):
+            return rigid_observables(a, b, system, times, names, loop=loop)
+    else:
+        observe = observables
     out_cfg = config.output
     plan = output_plan(config)
     written = written_series(config)

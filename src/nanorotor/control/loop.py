@@ -1,0 +1,286 @@
+"""A measured feedback loop on the librations of any body: what it measures, how, and which law.
+
+:class:`MeasuredLoop` is the loop of a config's ``[measurement]`` and linear ``[feedback]`` law
+(issue 23; docs/feedback.md): per confined mode k (about lab x, y, z; nanorotor.modes) its
+linear model (frequency, effective moment, gas damping, thermal + backaction torque diffusion,
+imprecision), which modes the law acts on, the estimator, the law's gain (or ``None``: the
+optimum at the loop's sample time) and the actuator's bound. :meth:`MeasuredLoop.kernel_arrays`
+designs the estimator and gain at the kernel's step (the loop's sample time) with
+nanorotor.control.linear and packs them for the compiled loop (nanorotor.integrators.loop_step).
+
+The angles: theta = M phi, phi the small lab rotation from the principal equilibrium R0,
+M = diag(|V_k|) V^-1 (V the mode vectors of nanorotor.models.rigid.libration_modes); the
+torques: tau_lab = D T with D's column k = |V_k| J_lab V_k, so that theta_k'' = T_k / J_k on
+the linearised modes (J_k = 1/|V_k|^2; docs/feedback.md). For a body whose modes are the lab
+axes (V diagonal), theta_k is the rotation about lab axis k and T_k the torque about it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import constants as sc
+
+__all__ = [
+    "ACTUATORS",
+    "ESTIMATORS",
+    "LAWS",
+    "LoopMode",
+    "MeasuredLoop",
+    "measured_loop",
+]
+
+#: the linear laws (``feedback.law``; "parametric" is the modulation of nanorotor.feedback)
+LAWS = ("cold-damping", "lqg")
+#: the estimators of a measured loop (``feedback.estimator``)
+ESTIMATORS = ("kalman", "bandpass")
+#: the actuators: an ideal torque about each mode axis, or the trap polarisation's angle in the
+#: transverse plane (the mode about the beam axis z only)
+ACTUATORS = ("torque", "polarization")
+
+
+@dataclass(frozen=True)
+class LoopMode:
+    """One measured mode: ``axis`` (lab x, y, z), ``frequency`` (rad/s), ``moment`` J_k
+    (kg m^2), ``damping`` gamma_k (1/s, the gas), ``diffusion`` D_k = D_th + D_ba (kg^2 m^4
+    s^-3, <dL^2> = 2 D dt), ``backaction`` D_ba alone, ``imprecision`` S_imp (rad^2/Hz,
+    two-sided), ``in_loop`` (the law acts on it), ``gain`` (the law's damping gamma_fb in 1/s or
+    control cost rho; None: the optimum)."""
+
+    axis: str
+    frequency: float
+    moment: float
+    damping: float
+    diffusion: float
+    backaction: float
+    imprecision: float
+    in_loop: bool
+    gain: float | None
+
+    def model(self, sample_time: float):
+        """The mode's :class:`nanorotor.control.linear.ModeModel` at ``sample_time`` (s)."""
+        from .linear import ModeModel
+
+        return ModeModel(
+            self.frequency,
+            self.moment,
+            self.damping,
+            self.diffusion,
+            self.imprecision,
+            sample_time,
+        )
+
+
+@dataclass(frozen=True)
+class MeasuredLoop:
+    """The measured loop of a body (module docstring): ``law`` ("cold-damping" | "lqg"),
+    ``estimator`` ("kalman" | "bandpass"), ``modes`` (the confined modes, lab-axis order),
+    ``max_torque`` (N m, per mode), ``bandpass_width`` (1/s; None: omega_k / 10), the frames
+    ``r0`` (3x3), ``free_axis`` (-1: none), ``angle_matrix`` M and ``torque_matrix`` D."""
+
+    law: str
+    estimator: str
+    modes: tuple[LoopMode, ...]
+    max_torque: float
+    bandpass_width: float | None
+    r0: tuple[tuple[float, float, float], ...]
+    free_axis: int
+    angle_matrix: tuple[tuple[float, float, float], ...]
+    torque_matrix: tuple[tuple[float, float, float], ...]
+
+    def design(self, mode: LoopMode, sample_time: float):
+        """(estimator, gain L) of ``mode`` at ``sample_time`` (nanorotor.control.linear)."""
+        from . import linear
+
+        model = mode.model(sample_time)
+        if self.estimator == "kalman":
+            est = linear.kalman(model)
+        else:
+            est = linear.bandpass(model, width=self.bandpass_width)
+        if not mode.in_loop:
+            return est, np.zeros(2)
+        if self.law == "cold-damping":
+            g = mode.gain
+            if g is None:
+                g = linear.optimal_damping(model, self.estimator)
+            return est, linear.cold_damping_gain(model, g)
+        rho = mode.gain if mode.gain is not None else linear.optimal_control_cost(model)
+        if self.estimator != "kalman":
+            raise ValueError("feedback.law = 'lqg' needs feedback.estimator = 'kalman'")
+        return est, linear.lqr_gain(model, rho)
+
+    def kernel_arrays(self, sample_time: float, temperature: float) -> dict[str, object]:
+        """The kernel's loop fields (.integrators.rigid_kernel.RigidKernelParameters ctl_*) at
+        the loop's ``sample_time`` (s, the kernel's step); a Kalman filter's prior is the
+        thermal state at ``temperature`` (K): <theta^2> = k_B T/(J omega^2), <theta'^2> =
+        k_B T/J, the initial states' spread."""
+        from ..integrators.loop_step import COEFFICIENTS, KALMAN
+
+        coef = np.zeros((3, COEFFICIENTS))
+        kal = np.zeros((3, KALMAN))
+        sigma = np.zeros(3)
+        for mode in self.modes:
+            k = "xyz".index(mode.axis)
+            est, gain = self.design(mode, sample_time)
+            coef[k] = np.concatenate(
+                [
+                    np.ravel(est.P),
+                    np.ravel(est.k),
+                    np.ravel(est.F),
+                    np.ravel(est.G),
+                    np.ravel(est.Bu),
+                    np.ravel(gain),
+                ]
+            )
+            sigma[k] = math.sqrt(mode.imprecision / sample_time)
+            if self.estimator == "kalman":
+                A, B, Q = mode.model(sample_time).discrete()
+                kT = sc.k * temperature
+                kal[k] = [
+                    *np.ravel(A), *np.ravel(B), Q[0, 0], Q[0, 1], Q[1, 1],
+                    mode.imprecision / sample_time,
+                    kT / (mode.moment * mode.frequency**2), 0.0, kT / mode.moment,
+                ]  # fmt: skip
+        return {
+            "ctl": True,
+            "ctl_r0": np.ascontiguousarray(np.ravel(self.r0), dtype=np.float64),
+            "ctl_free": int(self.free_axis),
+            "ctl_angle": np.ascontiguousarray(np.ravel(self.angle_matrix), dtype=np.float64),
+            "ctl_torque": np.ascontiguousarray(np.ravel(self.torque_matrix), dtype=np.float64),
+            "ctl_coef": coef,
+            "ctl_sigma": sigma,
+            "ctl_tmax": float(self.max_torque),
+            "ctl_kalman": kal,
+        }
+
+
+def _per_mode(value, name: str) -> tuple[float | None, float | None, float | None]:
+    """One value (or None) for every mode, or one per lab axis x, y, z."""
+    if value is None or isinstance(value, int | float):
+        return (value, value, value)
+    vals = tuple(value)
+    if len(vals) != 3:
+        raise ValueError(f"{name} takes one value or three (modes x, y, z), got {value!r}")
+    return vals  # type: ignore[return-value]
+
+
+def measured_loop(
+    system,
+    *,
+    law: str,
+    estimator: str,
+    efficiency: float | None = None,
+    imprecision=None,
+    gain=None,
+    modes: tuple[str, ...] | None = None,
+    actuator: str = "torque",
+    max_torque: float | None = None,
+    bandpass_width: float | None = None,
+) -> MeasuredLoop:
+    """The :class:`MeasuredLoop` of a general ``system`` (nanorotor.rigid_system.RigidSystem).
+
+    ``efficiency`` eta (0 < eta <= 1) sets each mode's imprecision at the quantum limit
+    S_imp S_ba = hbar^2/(4 eta), S_ba = 2 D_ba (docs/feedback.md); ``imprecision`` (rad^2/Hz,
+    two-sided; one value or one per mode x, y, z) gives it instead. ``gain``: the law's damping
+    gamma_fb (1/s) or control cost rho, one or one per mode, None: the optimum. ``modes``: the
+    lab axes the law acts on (default: every confined mode the actuator reaches). ValueError
+    naming the key for what cannot be."""
+    from ..models import rigid as rg
+    from ..modes import AXES, confined, mode_basis
+    from ..modes import confined_modes as system_modes
+
+    if law not in LAWS:
+        raise ValueError(f"feedback.law must be one of parametric, {', '.join(LAWS)}; got {law!r}")
+    if estimator not in ESTIMATORS:
+        raise ValueError(
+            f"feedback.law = {law!r} needs feedback.estimator = {' or '.join(map(repr, ESTIMATORS))}"
+            f" (got {estimator!r})"
+        )
+    if law == "lqg" and estimator != "kalman":
+        raise ValueError(
+            f"feedback.law = 'lqg' is the LQR gain on the Kalman estimate: set "
+            f"feedback.estimator = 'kalman' (got {estimator!r})"
+        )
+    if actuator not in ACTUATORS:
+        raise ValueError(
+            f"feedback.actuator must be one of {', '.join(ACTUATORS)}; got {actuator!r}"
+        )
+    if (efficiency is None) == (imprecision is None):
+        raise ValueError("[measurement] takes efficiency or imprecision (one of the two)")
+    if efficiency is not None and not (math.isfinite(efficiency) and 0 < efficiency <= 1):
+        raise ValueError(f"measurement.efficiency must be in (0, 1], got {efficiency!r}")
+    rotor = system.rotor
+    w, V = mode_basis(rotor)
+    ok = confined(w)
+    free = np.flatnonzero(~ok)
+    if free.size > 1:
+        raise ValueError(
+            "[measurement]: this body has more than one free axis at equilibrium; only its "
+            "confined librations can be measured"
+        )
+    reach = {"torque": AXES, "polarization": ("z",)}[actuator]
+    confined_axes = tuple(AXES[k] for k in np.flatnonzero(ok))
+    if modes is None:
+        modes = tuple(a for a in confined_axes if a in reach)
+    for a in modes:
+        if a not in AXES:
+            raise ValueError(f"feedback.modes names lab axes x, y, z; got {a!r}")
+        if a not in confined_axes:
+            raise ValueError(
+                f"feedback.modes: the rotation about lab {a} is free at equilibrium (no "
+                "libration to cool); confined: " + ", ".join(confined_axes)
+            )
+        if a not in reach:
+            raise ValueError(
+                f"feedback.actuator = 'polarization' rotates the trap polarisation in the "
+                f"transverse plane: it exerts a torque about the beam axis z only, not about "
+                f"lab {a}; use actuator = 'torque' or feedback.modes = ['z']"
+            )
+    imp = _per_mode(imprecision, "measurement.imprecision")
+    gains = _per_mode(gain, "feedback.damping" if law == "cold-damping" else "control_cost")
+    out = []
+    for mode in system_modes(system):
+        k = AXES.index(mode.axis)
+        w_k, J_k = mode.frequency, mode.moment
+        d_th = mode.thermal_rate * sc.hbar * w_k * J_k
+        d_ba = mode.backaction_rate * sc.hbar * w_k * J_k
+        if imprecision is None:
+            s_imp = sc.hbar**2 / (4.0 * efficiency * 2.0 * d_ba)
+        else:
+            s_imp = float(imp[k])
+            if not (math.isfinite(s_imp) and s_imp > 0):
+                raise ValueError(
+                    f"measurement.imprecision must be > 0 (rad^2/Hz), got {imprecision!r}"
+                )
+        g = gains[k]
+        if g is not None and not (math.isfinite(g) and g > 0):
+            key = "feedback.damping" if law == "cold-damping" else "feedback.control_cost"
+            raise ValueError(f"{key} must be > 0 or 'optimal', got {gain!r}")
+        out.append(
+            LoopMode(
+                mode.axis, w_k, J_k, mode.damping_rate, d_th + d_ba, d_ba, s_imp,
+                mode.axis in modes, None if g is None else float(g),
+            )  # fmt: skip
+        )
+    R0 = rg.equilibrium_rotations(rotor)[0]
+    norms = np.linalg.norm(V, axis=0)
+    M = np.diag(norms) @ np.linalg.inv(V)
+    J_lab = R0 @ np.diag(rotor.inertia) @ R0.T
+    D = (J_lab @ V) * norms[None, :]
+    tmax = math.inf if max_torque is None else float(max_torque)
+    if not tmax > 0:
+        raise ValueError(f"feedback.max_torque must be > 0 (N m), got {max_torque!r}")
+    return MeasuredLoop(
+        law,
+        estimator,
+        tuple(out),
+        tmax,
+        bandpass_width,
+        tuple(map(tuple, R0)),
+        int(free[0]) if free.size == 1 else -1,
+        tuple(map(tuple, M)),
+        tuple(map(tuple, D)),
+    )
