@@ -36,6 +36,7 @@ nav:
   - The general rigid body: rigid_body.md
   - Small-angle model: small_angle.md
   - Libration modes in phonons: modes.md
+  - Measurement and feedback: feedback.md
   - Outputs: outputs.md
   - Plotting results: plotting.md
   - Reliability: reliability.md
