@@ -158,12 +158,11 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
         run_ensemble(cfg, out, workers=1, chunk_size=9, progress=progress)
     chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.ckpt"))
     assert 0 < len(chunks) < 8 and not out.exists()
-    from nanorotor import io
-    from nanorotor.io import planned_bytes
+    from nanorotor.io import layout, planned_bytes
     from nanorotor.outputs import wiring
     from nanorotor.outputs.wiring import size_kwargs
 
-    assert io._PARTIAL_PREFIX == wiring.PARTIAL_PREFIX  # the checkpoint's packed partials
+    assert layout._PARTIAL_PREFIX == wiring.PARTIAL_PREFIX  # the checkpoint's packed partials
     planned = planned_bytes([], 9, S, **size_kwargs(cfg))  # the space check's estimate
     for c in chunks:
         assert c.stat().st_size <= planned <= 3 * c.stat().st_size, (c.name, planned)
@@ -177,12 +176,12 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
 def test_chunks_kept_in_memory_or_read_back_give_the_same_file(
     tmp_path, reduced, monkeypatch, keep
 ):
-    """A run keeps its series-less chunks in memory for the merge up to io.KEEP_BYTES and reads
-    the rest back from their checkpoints: nothing kept (0) or the first two of eight chunks
-    (100 kB; 45 kB a chunk) gives the same numbers as keeping all."""
-    from nanorotor import io
+    """A run keeps its series-less chunks in memory for the merge up to io.store.KEEP_BYTES and
+    reads the rest back from their checkpoints: nothing kept (0) or the first two of eight
+    chunks (100 kB; 45 kB a chunk) gives the same numbers as keeping all."""
+    from nanorotor.io import store
 
-    monkeypatch.setattr(io, "KEEP_BYTES", keep)
+    monkeypatch.setattr(store, "KEEP_BYTES", keep)
     out = run_ensemble(parse_config(REDUCED_ONLY), tmp_path / "k.nc", workers=1, chunk_size=9)
     ds = _open(out)
     for name in REDUCED_NAMES:

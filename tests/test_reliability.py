@@ -119,10 +119,11 @@ def _interrupted_run(tmp_path: Path, config_file: Path, out: Path, stop_after: i
 #: failure reaches the HDF5 writer itself, as on a disk that fills up during the write
 FAULTY = textwrap.dedent("""
     import errno, sys
-    from nanorotor import io, safety
+    from nanorotor import safety
+    from nanorotor.io import guarded
     budget = int(sys.argv[1])
     written = [0]
-    real = io._GuardedFile._pwrite
+    real = guarded._GuardedFile._pwrite
     def pwrite(self, view, offset):
         if budget >= 0 and written[0] + len(view) > budget:
             raise OSError(errno.ENOSPC, "No space left on device")
@@ -130,8 +131,8 @@ FAULTY = textwrap.dedent("""
         return real(self, view, offset)
     def no_reservation(self, size):
         raise OSError(errno.EOPNOTSUPP, "not supported")
-    io._GuardedFile._pwrite = pwrite
-    io._GuardedFile._reserve = no_reservation
+    guarded._GuardedFile._pwrite = pwrite
+    guarded._GuardedFile._reserve = no_reservation
     safety.free_bytes = lambda path: 10**12
     from nanorotor.cli import app
     app(sys.argv[2:], prog_name="nanorotor")
@@ -503,14 +504,14 @@ def test_chunk_file_round_trip_and_refusals(tmp_path):
 
 def test_chunk_files_are_read_whole_through_short_reads(tmp_path, monkeypatch):
     """One read returns at most ~2 GiB on Linux: the reader loops until the file is read."""
-    from nanorotor import io
+    from nanorotor.io import chunkfile
 
     def failure(p, n, cause):
         raise AssertionError(cause)
 
     arrays = {"energy": np.random.default_rng(1).normal(size=(7, 300))}
     path = tmp_path / "c.ckpt"
-    digest = io.write_chunk_file(path, 3, arrays, failure)
+    digest = chunkfile.write_chunk_file(path, 3, arrays, failure)
     real_open = open
 
     class Short:
@@ -526,8 +527,9 @@ def test_chunk_files_are_read_whole_through_short_reads(tmp_path, monkeypatch):
         def __exit__(self, *exc):
             self.f.close()
 
-    monkeypatch.setattr(io, "open", lambda *a, **k: Short(real_open(*a, **k)), raising=False)
-    start, back, digest2 = io.read_chunk_file(path)
+    # the reader's module (nanorotor.io.chunkfile) is where the builtin open is looked up
+    monkeypatch.setattr(chunkfile, "open", lambda *a, **k: Short(real_open(*a, **k)), raising=False)
+    start, back, digest2 = chunkfile.read_chunk_file(path)
     assert (start, digest2) == (3, digest) and np.array_equal(back["energy"], arrays["energy"])
 
 
@@ -672,12 +674,12 @@ def test_a_lock_file_left_by_a_killed_run_does_not_block(tmp_path, config_file, 
 
 def test_write_errors_other_than_space_are_one_message(tmp_path, config_file, monkeypatch):
     """Any write error (here EIO from the device) is reported like a full disk: exit 1."""
-    from nanorotor import io
+    from nanorotor.io import guarded
 
     def eio(self, view, offset):
         raise OSError(errno.EIO, "Input/output error")
 
-    monkeypatch.setattr(io._GuardedFile, "_pwrite", eio)
+    monkeypatch.setattr(guarded._GuardedFile, "_pwrite", eio)
     out = tmp_path / "r.nc"
     res = _cli("run", str(config_file), "-o", str(out), "-q", "--no-figures")
     assert res.exit_code == 1

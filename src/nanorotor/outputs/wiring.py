@@ -27,7 +27,7 @@ __all__ = [
 ]
 
 #: checkpoint keys of the partials: PARTIAL_PREFIX + ChunkPartials.to_arrays() key (the same
-#: prefix as ``nanorotor.io._PARTIAL_PREFIX``, which packs them into one variable)
+#: prefix as ``nanorotor.io.layout._PARTIAL_PREFIX``, which packs them into one variable)
 PARTIAL_PREFIX = "partial__"
 
 
