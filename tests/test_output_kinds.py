@@ -15,8 +15,9 @@ from scipy.signal import welch
 from typer.testing import CliRunner
 
 from nanorotor import parse_config, run_ensemble, safety
-from nanorotor.cli import _file_sizes, app
+from nanorotor.cli import app
 from nanorotor.config import DEFAULT_CONFIG_TOML, ConfigError
+from nanorotor.describe import file_sizes
 
 N, DT, S, NPERSEG = 70, 2e-6, 101, 20  # 70 trajectories: one full canonical block + 6
 
@@ -203,15 +204,15 @@ def test_sizes_before_work_bound_the_files(tmp_path, full):
     path = tmp_path / "full.nc"
     cfg = parse_config(FULL)
     run_ensemble(cfg, path, workers=1, chunk_size=N)
-    est, _ = _file_sizes(cfg)
+    est, _ = file_sizes(cfg)
     size = path.stat().st_size
     assert size <= est <= 1.2 * size + 60_000, (size, est)
-    series = _file_sizes(parse_config(_data(variables=["energy", "p_y", "p45", "px"])))[0]
-    reduced = _file_sizes(parse_config(REDUCED_ONLY))[0]
+    series = file_sizes(parse_config(_data(variables=["energy", "p_y", "p45", "px"])))[0]
+    reduced = file_sizes(parse_config(REDUCED_ONLY))[0]
     assert reduced < est and est - reduced >= 4 * N * S * 8  # the four series
     assert est > series  # the reductions add their share
-    half = _file_sizes(parse_config(_data(variables=["energy"] * 1, precision="float32")))[0]
-    dbl = _file_sizes(parse_config(_data(variables=["energy"])))[0]
+    half = file_sizes(parse_config(_data(variables=["energy"] * 1, precision="float32")))[0]
+    dbl = file_sizes(parse_config(_data(variables=["energy"])))[0]
     assert dbl - half >= N * S * 4 - 1000
 
 
@@ -228,7 +229,7 @@ def test_a_run_that_cannot_fit_is_refused_naming_size_free_space_and_keys(tmp_pa
     res, text = _cli("run", cfg, "-o", out, "--no-figures")
     assert res.exit_code == 2, text
     config = parse_config(tomllib.loads(cfg.read_text()))
-    results, checkpoints = _file_sizes(config)
+    results, checkpoints = file_sizes(config)
     first = text.split("error:")[0]  # the run's first line gives the size before work
     assert f"about {safety.format_bytes(results)}" in first
     assert f"checkpoints {safety.format_bytes(checkpoints)}" in first
