@@ -115,6 +115,28 @@ class RigidBody:
         object.__setattr__(self, "rotation", _tuple3x3(rot))
         object.__setattr__(self, "polarizability", _tuple3x3(0.5 * (alpha + alpha.T)))
 
+    @classmethod
+    def from_geometry(
+        cls,
+        mass: float,
+        moments,
+        rotation: np.ndarray,
+        alpha_geom: np.ndarray,
+        shape: str,
+        polarizability_error: float = 0.0,
+    ) -> RigidBody:
+        """The body of a shape given in its geometry frame: ``moments`` and ``rotation`` R of
+        its principal frame (:func:`principal_frame`), and its polarizability ``alpha_geom`` in
+        the geometry frame, turned into the body frame: alpha_body = R alpha_geom R^T."""
+        return cls(
+            mass=mass,
+            moments_of_inertia=tuple(moments),
+            rotation=rotation,
+            polarizability=rotation @ alpha_geom @ rotation.T,
+            shape=shape,
+            polarizability_error=polarizability_error,
+        )
+
     @property
     def rotation_matrix(self) -> np.ndarray:
         """R (geometry -> body) as an array."""

@@ -210,14 +210,7 @@ def cluster(spheres, density: float, refractive_index: float = 1.458) -> RigidBo
     n = check_index(refractive_index)
     alpha_geom, error = cluster_polarizability(list(zip(centers, radii, strict=True)), n)
     rot = _align_degenerate(moments, rot, alpha_geom)
-    return RigidBody(
-        mass=mass,
-        moments_of_inertia=tuple(moments),
-        rotation=rot,
-        polarizability=rot @ alpha_geom @ rot.T,
-        shape="cluster",
-        polarizability_error=error,
-    )
+    return RigidBody.from_geometry(mass, moments, rot, alpha_geom, "cluster", error)
 
 
 def dumbbell(radius: float, density: float, refractive_index: float = 1.458) -> RigidBody:

@@ -86,11 +86,4 @@ def ellipsoid(semi_axes, density: float, refractive_index: float = 1.458) -> Rig
     )
     moments, rot = principal_frame(inertia_geom)
     alpha_geom = np.diag(ellipsoid_polarizability(a, refractive_index))
-    return RigidBody(
-        mass=mass,
-        moments_of_inertia=tuple(moments),
-        rotation=rot,
-        polarizability=rot @ alpha_geom @ rot.T,
-        shape="ellipsoid",
-        polarizability_error=0.0,
-    )
+    return RigidBody.from_geometry(mass, moments, rot, alpha_geom, "ellipsoid")

@@ -20,6 +20,7 @@ Conventions
 ``numbers``: the tables of docs/noise.md for the paper's particle.
 """
 
+from . import rigid_noise as _rigid_noise
 from .gas import (
     ALLEN_RAABE,
     GASES,
@@ -41,13 +42,14 @@ from .gas import (
     sphere_friction_free_molecular,
 )
 from .numbers import paper_numbers
-from .rigid_noise import (
+from .rigid_noise import (  # noqa: F401  (re-exported: rigid_noise.__all__, below)
     RigidNoise,
     rigid_gas_diffusion,
     rigid_ou_parameters,
     rigid_shot_matrix,
     rigid_shot_noise_diffusion,
     rigid_shot_noise_heating_rate,
+    rigid_shot_parameters,
     shot_noise_constant,
     symmetric_top_damping,
 )
@@ -90,12 +92,5 @@ __all__ = [
     "shot_noise_phonon_rates",
     "scattering_torque",
     "paper_numbers",
-    "RigidNoise",
-    "symmetric_top_damping",
-    "rigid_gas_diffusion",
-    "rigid_ou_parameters",
-    "shot_noise_constant",
-    "rigid_shot_matrix",
-    "rigid_shot_noise_diffusion",
-    "rigid_shot_noise_heating_rate",
+    *_rigid_noise.__all__,  # one list of the general body's names: rigid_noise's own
 ]

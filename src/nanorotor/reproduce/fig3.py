@@ -26,6 +26,13 @@ def _hist(ax, e, T, dof, label):
     ax.legend(fontsize=8)
 
 
+def _add_ks(s: Summary, quantity: str, energies, law) -> None:
+    """A row of the Kolmogorov-Smirnov statistic of ``energies`` against the distribution
+    ``law`` (the paper compares the histograms by eye), with its p-value."""
+    ks = stats.kstest(energies, law.cdf)
+    s.add(quantity, ks.statistic, paper="(by eye)", note=f"p = {ks.pvalue:.3g}")
+
+
 #: the ensembles write their final energies only ([output] final, issue 15): no series
 FINAL_ONLY = {"variables": [], "final": ["energy"]}
 
@@ -81,22 +88,10 @@ def run(out: Path, trajectories: int = 12000, seed: int = 1, workers=None, progr
         unit="K",
         note="exact canonical mean at omega=2.19e6 rad/s: 602.5 K (2 k_B T + k_B T^2/2A)",
     )
-    ks = stats.kstest(e0, stats.gamma(a=2, scale=T).cdf)
-    s.add(
-        "(b) KS statistic vs A eps exp(-eps/300K)",
-        ks.statistic,
-        paper="(by eye)",
-        note=f"p = {ks.pvalue:.3g}",
-    )
+    _add_ks(s, "(b) KS statistic vs A eps exp(-eps/300K)", e0, stats.gamma(a=2, scale=T))
     m, se = mean_sem(e_lin)
     s.add("(c) mean final energy, linear, py", m, se, paper=312, unit="K")
-    ks = stats.kstest(e_lin, stats.expon(scale=T).cdf)
-    s.add(
-        "(c) KS statistic vs A exp(-eps/300K)",
-        ks.statistic,
-        paper="(by eye)",
-        note=f"p = {ks.pvalue:.3g}",
-    )
+    _add_ks(s, "(c) KS statistic vs A exp(-eps/300K)", e_lin, stats.expon(scale=T))
     m, se = mean_sem(e_ell)
     s.add("(d) mean final energy, theta=4pi/32, xi+eta", m, se, paper="~5", unit="K")
     s.add("(d) median final energy", float(np.median(e_ell)), unit="K")
