@@ -15,8 +15,9 @@ from scipy.signal import welch
 from typer.testing import CliRunner
 
 from nanorotor import parse_config, run_ensemble, safety
-from nanorotor.cli import _file_sizes, app
+from nanorotor.cli import app
 from nanorotor.config import DEFAULT_CONFIG_TOML, ConfigError
+from nanorotor.describe import file_sizes
 
 N, DT, S, NPERSEG = 70, 2e-6, 101, 20  # 70 trajectories: one full canonical block + 6
 
@@ -158,12 +159,11 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
         run_ensemble(cfg, out, workers=1, chunk_size=9, progress=progress)
     chunks = sorted((tmp_path / "resumed.nc.chunks").glob("chunk_*.ckpt"))
     assert 0 < len(chunks) < 8 and not out.exists()
-    from nanorotor import io
-    from nanorotor.io import planned_bytes
+    from nanorotor.io import layout, planned_bytes
     from nanorotor.outputs import wiring
     from nanorotor.outputs.wiring import size_kwargs
 
-    assert io._PARTIAL_PREFIX == wiring.PARTIAL_PREFIX  # the checkpoint's packed partials
+    assert layout._PARTIAL_PREFIX == wiring.PARTIAL_PREFIX  # the checkpoint's packed partials
     planned = planned_bytes([], 9, S, **size_kwargs(cfg))  # the space check's estimate
     for c in chunks:
         assert c.stat().st_size <= planned <= 3 * c.stat().st_size, (c.name, planned)
@@ -177,12 +177,12 @@ def test_bitwise_independent_of_workers_chunk_size_and_resume(tmp_path, reduced)
 def test_chunks_kept_in_memory_or_read_back_give_the_same_file(
     tmp_path, reduced, monkeypatch, keep
 ):
-    """A run keeps its series-less chunks in memory for the merge up to io.KEEP_BYTES and reads
-    the rest back from their checkpoints: nothing kept (0) or the first two of eight chunks
-    (100 kB; 45 kB a chunk) gives the same numbers as keeping all."""
-    from nanorotor import io
+    """A run keeps its series-less chunks in memory for the merge up to io.store.KEEP_BYTES and
+    reads the rest back from their checkpoints: nothing kept (0) or the first two of eight
+    chunks (100 kB; 45 kB a chunk) gives the same numbers as keeping all."""
+    from nanorotor.io import store
 
-    monkeypatch.setattr(io, "KEEP_BYTES", keep)
+    monkeypatch.setattr(store, "KEEP_BYTES", keep)
     out = run_ensemble(parse_config(REDUCED_ONLY), tmp_path / "k.nc", workers=1, chunk_size=9)
     ds = _open(out)
     for name in REDUCED_NAMES:
@@ -204,15 +204,15 @@ def test_sizes_before_work_bound_the_files(tmp_path, full):
     path = tmp_path / "full.nc"
     cfg = parse_config(FULL)
     run_ensemble(cfg, path, workers=1, chunk_size=N)
-    est, _ = _file_sizes(cfg)
+    est, _ = file_sizes(cfg)
     size = path.stat().st_size
     assert size <= est <= 1.2 * size + 60_000, (size, est)
-    series = _file_sizes(parse_config(_data(variables=["energy", "p_y", "p45", "px"])))[0]
-    reduced = _file_sizes(parse_config(REDUCED_ONLY))[0]
+    series = file_sizes(parse_config(_data(variables=["energy", "p_y", "p45", "px"])))[0]
+    reduced = file_sizes(parse_config(REDUCED_ONLY))[0]
     assert reduced < est and est - reduced >= 4 * N * S * 8  # the four series
     assert est > series  # the reductions add their share
-    half = _file_sizes(parse_config(_data(variables=["energy"] * 1, precision="float32")))[0]
-    dbl = _file_sizes(parse_config(_data(variables=["energy"])))[0]
+    half = file_sizes(parse_config(_data(variables=["energy"] * 1, precision="float32")))[0]
+    dbl = file_sizes(parse_config(_data(variables=["energy"])))[0]
     assert dbl - half >= N * S * 4 - 1000
 
 
@@ -229,7 +229,7 @@ def test_a_run_that_cannot_fit_is_refused_naming_size_free_space_and_keys(tmp_pa
     res, text = _cli("run", cfg, "-o", out, "--no-figures")
     assert res.exit_code == 2, text
     config = parse_config(tomllib.loads(cfg.read_text()))
-    results, checkpoints = _file_sizes(config)
+    results, checkpoints = file_sizes(config)
     first = text.split("error:")[0]  # the run's first line gives the size before work
     assert f"about {safety.format_bytes(results)}" in first
     assert f"checkpoints {safety.format_bytes(checkpoints)}" in first
