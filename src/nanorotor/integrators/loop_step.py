@@ -15,7 +15,8 @@ docs/feedback.md). Once per step, at its start t_n, each lane
    nanorotor.control.linear: est = P s + k y, T = clip(-L est), s <- F s + G y + Bu T); a
    Kalman filter's coefficients follow its Riccati recursion (:func:`riccati_step`) from the
    prior of the initial states, so that it converges from a hot start as a lab's filter does;
-4. holds the lab torque tau = D T (D's column k: the torque direction of mode k) over the step.
+4. holds the lab torque tau = F_e D T (D's column k: the torque direction of mode k about the
+   principal equilibrium, F_e carrying it to the equilibrium the body is at) over the step.
 """
 
 from __future__ import annotations
@@ -32,8 +33,11 @@ COEFFICIENTS = 16
 
 @njit(cache=True, inline="always")
 def mode_angles(u0, u1, u2, v0, v1, v2, r0, r1, r2, e, free, M):
-    """theta (3,) (rad) of the orientation with rows (u, v, r) of R: ``e`` (9,) R0 row-major,
-    ``free`` the free lab axis (-1: none), ``M`` (9,) row-major (module docstring)."""
+    """(theta_x, theta_y, theta_z, fx, fy, fz): the mode angles (rad) of the orientation with
+    rows (u, v, r) of R, and the nearest equilibrium's flip F_e = diag(fx, fy, fz), which maps
+    the loop's lab torque back from the principal equilibrium (tau -> F_e tau). ``e`` (9,) R0
+    row-major, ``free`` the free lab axis (-1: none), ``M`` (9,) row-major (module
+    docstring)."""
     # Q = R R0^T: Q[a, b] = R[a, :] . R0[b, :]
     q00 = u0 * e[0] + u1 * e[1] + u2 * e[2]
     q01 = u0 * e[3] + u1 * e[4] + u2 * e[5]
@@ -86,6 +90,9 @@ def mode_angles(u0, u1, u2, v0, v1, v2, r0, r1, r2, e, free, M):
         M[0] * p0 + M[1] * p1 + M[2] * p2,
         M[3] * p0 + M[4] * p1 + M[5] * p2,
         M[6] * p0 + M[7] * p1 + M[8] * p2,
+        fx,
+        fy,
+        fz,
     )
 
 

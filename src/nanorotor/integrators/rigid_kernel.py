@@ -417,21 +417,27 @@ def _noise_block(S, st, spare, has, use_gas, use_shot, ou, shot, al):
 
 
 @njit(cache=True, fastmath=_FMV)
-def _loop_block(S, rec, c_r0, c_free, c_ang):
-    """The mode angles theta of every lane into rec[0:3] (the record before its noise)."""
+def _loop_block(S, rec, flip, c_r0, c_free, c_ang):
+    """The mode angles theta of every lane into rec[0:3] (the record before its noise), the
+    nearest equilibrium's flips into flip."""
     qw, qx, qy, qz = S[0], S[1], S[2], S[3]
     for l in range(qw.shape[0]):
         u0, u1, u2, v0, v1, v2, r0, r1, r2 = _rows(qw[l], qx[l], qy[l], qz[l])
-        t0, t1, t2 = mode_angles(u0, u1, u2, v0, v1, v2, r0, r1, r2, c_r0, c_free, c_ang)
+        t0, t1, t2, fx, fy, fz = mode_angles(
+            u0, u1, u2, v0, v1, v2, r0, r1, r2, c_r0, c_free, c_ang
+        )
         rec[0, l] = t0
         rec[1, l] = t1
         rec[2, l] = t2
+        flip[0, l] = fx
+        flip[1, l] = fy
+        flip[2, l] = fz
 
 
 @njit(cache=True, fastmath=_FMV)
-def _loop_laws(st, spare, has, es, tl, rec, c_cf, c_sig, c_tmax, c_tq):
+def _loop_laws(st, spare, has, es, tl, rec, flip, c_cf, c_sig, c_tmax, c_tq):
     """The record y = theta + imprecision, each mode's estimator and law, and the lab torque
-    tl = D T of every lane (rec: y, theta_hat, rate_hat)."""
+    tl = F_e D T of every lane (rec: y, theta_hat, rate_hat)."""
     W = es.shape[1]
     for k in range(3):
         sig = c_sig[k]
@@ -454,9 +460,9 @@ def _loop_laws(st, spare, has, es, tl, rec, c_cf, c_sig, c_tmax, c_tq):
             tl[k, l] = T  # the mode torques first, carried to the lab below
     for l in range(W):
         T0, T1, T2 = tl[0, l], tl[1, l], tl[2, l]
-        tl[0, l] = c_tq[0] * T0 + c_tq[1] * T1 + c_tq[2] * T2
-        tl[1, l] = c_tq[3] * T0 + c_tq[4] * T1 + c_tq[5] * T2
-        tl[2, l] = c_tq[6] * T0 + c_tq[7] * T1 + c_tq[8] * T2
+        tl[0, l] = flip[0, l] * (c_tq[0] * T0 + c_tq[1] * T1 + c_tq[2] * T2)
+        tl[1, l] = flip[1, l] * (c_tq[3] * T0 + c_tq[4] * T1 + c_tq[5] * T2)
+        tl[2, l] = flip[2, l] * (c_tq[6] * T0 + c_tq[7] * T1 + c_tq[8] * T2)
 
 
 # --------------------------------------------------------------------------------------------
@@ -608,6 +614,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
         es = np.zeros((6, W))  # the estimators' states (s0, s1) of modes x, y, z
         tl = np.zeros((3, W))  # the loop's lab torque over the current step (N m)
         rec = np.zeros((9, W))  # record, theta_hat, rate_hat of the last measurement
+        flip = np.ones((3, W))  # the nearest equilibrium's flip F_e = diag(flip)
         cfb = c_cf.copy()  # the block's coefficients (a Kalman mode's follow its Riccati)
         ric = c_kal[:, 10:13].copy()  # the Kalman modes' predicted covariances
         for l in range(W):
@@ -664,11 +671,11 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                             )
                         hist[hrow, l] = cx * px[l] + cy * py[l] + cz * pz[l] + eta[l]
                 if ctl is not None and use_ctl:
-                    _loop_block(S, rec, c_r0, c_free, c_ang)
+                    _loop_block(S, rec, flip, c_r0, c_free, c_ang)
                     for k in range(3):
                         if c_kal[k, 9] > 0.0:
                             riccati_step(cfb[k], ric[k], c_kal[k])
-                    _loop_laws(st, spare, has, es, tl, rec, cfb, c_sig, c_tmax, c_tq)
+                    _loop_laws(st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq)
                     if write_loop and _k == 0:
                         for l in range(m):
                             for c in range(9):
@@ -899,11 +906,11 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                 out_pi[i0 + l, s, 1] = py[l]
                 out_pi[i0 + l, s, 2] = pz[l]
         if ctl is not None and use_ctl and write_loop:  # the last sample's measurement
-            _loop_block(S, rec, c_r0, c_free, c_ang)
+            _loop_block(S, rec, flip, c_r0, c_free, c_ang)
             for k in range(3):
                 if c_kal[k, 9] > 0.0:
                     riccati_step(cfb[k], ric[k], c_kal[k])
-            _loop_laws(st, spare, has, es, tl, rec, cfb, c_sig, c_tmax, c_tq)
+            _loop_laws(st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq)
             for l in range(m):
                 for c in range(9):
                     out_loop[i0 + l, nsamp - 1, c] = rec[c, l]

@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import constants as sc
 from ..streams import initial_generator
-from .quaternions import rotation_matrix
+from .quaternions import quaternion_from_matrix, rotation_matrix
 from .rigid import RigidRotor, lab_polarizability, parse_rigid_signal, potential_excess
 
 __all__ = [
@@ -32,6 +32,7 @@ __all__ = [
     "mode_cooling_coefficients",
     "FREE_AXIS_RATIO",
     "thermal_states",
+    "HAAR_ACCEPTANCE_FLOOR",
     "canonical_mean_potential",
 ]
 
@@ -322,6 +323,71 @@ def mode_cooling_coefficients(rotor: RigidRotor, signal: str) -> np.ndarray:
 _BATCH = 1024
 
 
+#: below this expected acceptance of the Haar proposal thermal_states proposes from the
+#: harmonic Gaussian instead (a cold ensemble: the Haar proposal would almost never hit)
+HAAR_ACCEPTANCE_FLOOR = 1e-6
+#: the harmonic proposal's widths are this factor times the thermal ones (its envelope)
+_WIDEN = 1.2
+
+
+def _haar_acceptance(rotor: RigidRotor, kT: float) -> float:
+    """The expected acceptance exp(-(U - U_min)/k_B T) of a Haar-uniform orientation, to
+    harmonic order: 4 (equilibria) x prod_k sqrt(2 pi k_B T / K_k) (confined) x 2 pi (a free
+    axis) / (8 pi^2) (the volume of SO(3) in exponential coordinates)."""
+    K = np.linalg.eigvalsh(potential_hessian(rotor))
+    conf = K > FREE_AXIS_RATIO**2 * np.max(K)
+    widths = np.sqrt(2.0 * math.pi * kT / K[conf])
+    free = 2.0 * math.pi if np.count_nonzero(~conf) == 1 else 1.0
+    return min(1.0, 4.0 * float(np.prod(widths)) * free / (8.0 * math.pi**2))
+
+
+def _exp_rotation(phi: np.ndarray) -> np.ndarray:
+    """exp([phi]_x) (..., 3, 3) by Rodrigues' formula."""
+    th = np.linalg.norm(phi, axis=-1)[..., None, None]
+    X = np.zeros((*phi.shape[:-1], 3, 3))
+    X[..., 0, 1], X[..., 0, 2], X[..., 1, 2] = -phi[..., 2], phi[..., 1], -phi[..., 0]
+    X = X - np.swapaxes(X, -1, -2)
+    safe = np.where(th > 0, th, 1.0)
+    a = np.where(th > 1e-8, np.sin(safe) / safe, 1.0 - th**2 / 6.0)
+    b = np.where(th > 1e-8, (1.0 - np.cos(safe)) / safe**2, 0.5 - th**2 / 24.0)
+    return np.eye(3) + a * X + b * (X @ X)
+
+
+def _harmonic_orientations(rotor: RigidRotor, rng, kT: float) -> tuple[np.ndarray, np.ndarray]:
+    """A batch of proposals R = exp([phi]_x) R_free R0_e and the log of their acceptance for the
+    canonical orientation distribution exp(-(U - U_min)/k_B T) dHaar (docs/rigid_body.md,
+    "Cold thermal states"): phi ~ N(0, w^2 k_B T K^+) in the confined directions (K the Hessian
+    at R0, w = _WIDEN), R0_e one of the equilibria F_e R0 at random, R_free a uniform rotation
+    about a free lab axis k if the body has one. The proposal's density relative to Haar is
+    N(phi) / J(phi) with J = 2(1 - cos|phi|)/|phi|^2 (no free axis) or sin|phi|/|phi| (the swing
+    of a free axis: the sphere's area element); so log a = -dU/k_B T + phi^T K phi/(2 w^2 k_B T)
+    + log J <= 0 wherever dU >= phi^T K phi/(2 w^2), i.e. for |phi| <~ 1 rad, where all but
+    a fraction ~exp(-(1 rad)^2/(2 w^2 sigma^2)) of proposals fall at the temperatures that use it
+    (sigma < ~0.02 rad); a (vanishing) excess over 1 is clipped."""
+    K = potential_hessian(rotor)
+    lam, U = np.linalg.eigh(K)
+    conf = lam > FREE_AXIS_RATIO**2 * np.max(lam)
+    n = _BATCH
+    z = rng.standard_normal((n, 3))
+    scale = np.where(conf, _WIDEN * np.sqrt(kT / np.where(conf, lam, 1.0)), 0.0)
+    phi = (z * scale) @ U.T
+    eq = equilibrium_rotations(rotor)[rng.integers(0, 4, n)]
+    mag = np.linalg.norm(phi, axis=1)
+    if np.count_nonzero(~conf) == 1:
+        axis = U[:, ~conf][:, 0]
+        psi = rng.uniform(0.0, 2.0 * math.pi, n)
+        R_free = _exp_rotation(axis[None, :] * psi[:, None])
+        R = _exp_rotation(phi) @ R_free @ eq
+        logJ = np.log(np.where(mag > 1e-8, np.sin(mag) / np.where(mag > 0, mag, 1.0), 1.0))
+    else:
+        R = _exp_rotation(phi) @ eq
+        safe = np.where(mag > 0, mag, 1.0)
+        logJ = np.log(np.where(mag > 1e-4, 2.0 * (1.0 - np.cos(safe)) / safe**2, 1.0))
+    quad = np.einsum("ni,ij,nj->n", phi, K, phi) / (2.0 * _WIDEN**2 * kT)
+    log_a = -potential_excess(rotor, R) / kT + quad + logJ
+    return R, np.minimum(log_a, 0.0)
+
+
 def thermal_states(
     rotor: RigidRotor, indices, seed: int, temperature: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -330,7 +396,11 @@ def thermal_states(
     Trajectory k draws from nanorotor.streams.initial_generator(seed, k) only, so its state
     depends on (seed, k) alone. Orientation: uniform (Haar) quaternions, q = g/|g| with g ~ N(0,
     1_4), accepted with probability exp(-(U - U_min)/k_B T) (rejection sampling, Eq. R13), in
-    batches of 1024; momentum: pi_i = sqrt(k_B T I_i) N(0, 1) in the body frame."""
+    batches of 1024; for a cold ensemble, where that acceptance would be below
+    :data:`HAAR_ACCEPTANCE_FLOOR` (about 3e-5 K on the paper's dumbbell, where a Haar batch
+    would almost never hit), proposals from the harmonic Gaussian about the equilibria instead,
+    with the exact acceptance of :func:`_harmonic_orientations` (the same distribution);
+    momentum: pi_i = sqrt(k_B T I_i) N(0, 1) in the body frame."""
     if not (math.isfinite(temperature) and temperature > 0):
         raise ValueError(f"temperature must be positive (K), got {temperature!r}")
     kT = sc.k * temperature
@@ -338,9 +408,17 @@ def thermal_states(
     sig = np.sqrt(kT * rotor.inertia)
     qs = np.empty((idx.size, 4))
     ps = np.empty((idx.size, 3))
+    cold = _haar_acceptance(rotor, kT) < HAAR_ACCEPTANCE_FLOOR
     for row, k in enumerate(idx):
         rng = initial_generator(seed, int(k))
         while True:
+            if cold:
+                R, log_a = _harmonic_orientations(rotor, rng, kT)
+                hits = np.flatnonzero(np.log(rng.random(_BATCH)) < log_a)
+                if hits.size:
+                    qs[row] = np.reshape(quaternion_from_matrix(R[hits[0]]), 4)
+                    break
+                continue
             g = rng.standard_normal((_BATCH, 4))
             g /= np.linalg.norm(g, axis=1, keepdims=True)
             du = potential_excess(rotor, rotation_matrix(g))
