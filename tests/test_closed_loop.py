@@ -132,9 +132,7 @@ def _true_modes(s, q, pi):
     M = np.array(loop.angle_matrix)
     Q = R @ R0.T
     flips = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
-    tr = np.einsum("...ii->...", Q)[..., None] * 0 + np.einsum(
-        "...i,ei->...e", np.diagonal(Q, axis1=-2, axis2=-1), flips
-    )
+    tr = np.einsum("...i,ei->...e", np.diagonal(Q, axis1=-2, axis2=-1), flips)
     f = flips[np.argmax(tr, axis=-1)]
     Qe = Q * f[..., None, :]
     phi = 0.5 * np.stack(
@@ -163,7 +161,7 @@ def test_estimation_error_matches_the_riccati_covariance():
     )
     s, q, pi, out = _run(cfg, loop=True)
     theta, rate = _true_modes(s, q, pi)
-    for k, mode in enumerate(s.loop.modes):
+    for mode in s.loop.modes:
         j = "xyz".index(mode.axis)
         est, gain = s.loop.design(mode, dt)
         ss = linear.steady_state(mode.model(dt), est, gain)

@@ -196,8 +196,8 @@ def measured_loop(
         raise ValueError(f"feedback.law must be one of parametric, {', '.join(LAWS)}; got {law!r}")
     if estimator not in ESTIMATORS:
         raise ValueError(
-            f"feedback.law = {law!r} needs feedback.estimator = {' or '.join(map(repr, ESTIMATORS))}"
-            f" (got {estimator!r})"
+            f"feedback.law = {law!r} needs feedback.estimator = "
+            f"{' or '.join(map(repr, ESTIMATORS))} (got {estimator!r})"
         )
     if law == "lqg" and estimator != "kalman":
         raise ValueError(
@@ -261,8 +261,15 @@ def measured_loop(
             raise ValueError(f"{key} must be > 0 or 'optimal', got {gain!r}")
         out.append(
             LoopMode(
-                mode.axis, w_k, J_k, mode.damping_rate, d_th + d_ba, d_ba, s_imp,
-                mode.axis in modes, None if g is None else float(g),
+                mode.axis,
+                w_k,
+                J_k,
+                mode.damping_rate,
+                d_th + d_ba,
+                d_ba,
+                s_imp,
+                mode.axis in modes,
+                None if g is None else float(g),
             )  # fmt: skip
         )
     R0 = rg.equilibrium_rotations(rotor)[0]
