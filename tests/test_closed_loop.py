@@ -189,3 +189,23 @@ def test_lqg_cools_at_least_as_well_as_cold_damping():
             )
             for axis in cd:
                 assert lq[axis] <= cd[axis] * (1 + 1e-9), (body, eta, axis)
+
+
+def test_loop_results_do_not_depend_on_chunks_or_workers():
+    """The same seed gives the same record, estimate and occupation bitwise whichever
+    trajectories run together and on how many threads (per-lane random streams; the Kalman
+    gain's recursion is the same for every block)."""
+    from nanorotor.ensemble import trajectory_observables
+
+    cfg = _config("asymmetric", 0.1, {"law": "lqg", "control_cost": 1e-2}, 1e-4, 2e-4)
+    cfg = cfg.model_copy(
+        update={
+            "output": cfg.output.model_copy(
+                update={"variables": ["occupation", "record", "estimate", "estimate_rate"]}
+            )
+        }
+    )
+    whole = trajectory_observables(cfg, np.arange(40), workers=2)
+    part = trajectory_observables(cfg, np.arange(33, 37), workers=1)
+    for name in ("occupation", "record", "estimate", "estimate_rate"):
+        assert np.array_equal(whole[name][33:37], part[name], equal_nan=True), name
