@@ -209,3 +209,38 @@ def test_loop_results_do_not_depend_on_chunks_or_workers():
     part = trajectory_observables(cfg, np.arange(33, 37), workers=1)
     for name in ("occupation", "record", "estimate", "estimate_rate"):
         assert np.array_equal(whole[name][33:37], part[name], equal_nan=True), name
+
+
+def _parametric(record: dict | None, eta_temperature: float = 1.0):
+    base = {k: dict(v) for k, v in ASYMMETRIC.items()}
+    base["environment"].update(
+        pressure=PRESSURE, temperature=eta_temperature, gas_temperature=300.0
+    )
+    base["feedback"] = {"signal": "xi+eta+zeta", "strength": 1e11}
+    base["run"] = {"trajectories": 300, "duration": 1e-3, "seed": 3, "steps_per_period": 40}
+    base["output"] = {"sample_interval": 1e-5, "variables": ["mode_energy"]}
+    if record is None:
+        base["noise"] = {"shot_noise": True}
+    else:
+        base["measurement"] = record
+        base["feedback"]["estimator"] = "kalman"
+    cfg = parse_config(base)
+    s, q, pi, _ = _run(cfg)
+    return rg.mode_energies(s.rotor, q, pi).sum(axis=-1)  # (trajectory, time) K
+
+
+def test_parametric_feedback_on_a_perfect_record_is_the_ideal_loop():
+    """Parametric feedback on the record (the Kalman estimate's q q', the filter's prediction
+    following the applied modulation; deep modulation, chi R_f^2 q q' ~ 0.4 at the start) with
+    a vanishing imprecision cools as the ideal signal does, at 40 loop samples per period: the
+    paired difference of the ensemble-mean mode energy below 3 % of it at every 0.1 ms over 1 ms
+    (measured 0.6 %, 0.8 %; at 10 samples per period the hold of m over a sample costs 16 % at
+    0.2 ms: docs/feedback.md). At eta = 1 it cools to within 10 % of the ideal loop at 1 ms and
+    not below it (the imprecision heats)."""
+    ideal = _parametric(None)
+    perfect = _parametric({"imprecision": 1e-30})
+    for i in range(10, ideal.shape[1], 10):
+        assert abs(perfect[:, i].mean() - ideal[:, i].mean()) < 0.03 * ideal[:, i].mean(), i
+    quantum = _parametric({"efficiency": 1.0})
+    a, b = ideal[:, -1].mean(), quantum[:, -1].mean()
+    assert a * (1 - 0.03) < b < 1.1 * a, (a, b)

@@ -318,13 +318,7 @@ class FeedbackConfig(_Section):
                     f"feedback.{given[0]} belongs to a linear law: set feedback.law = "
                     f"'cold-damping' or 'lqg' (got law = {law!r})"
                 )
-            if self.estimator not in (None, "none"):
-                raise ValueError(
-                    f"feedback.estimator = {self.estimator!r} estimates the modes for a linear "
-                    f"law: set feedback.law = 'cold-damping' or 'lqg' (parametric feedback acts "
-                    "on q q' of the orientation)"
-                )
-            return self
+            return self  # an estimator: parametric feedback on the record (Config checks)
         if self.estimator in (None, "none"):
             raise ValueError(
                 f"feedback.law = {law!r} acts on an estimate of the modes: set "
@@ -765,11 +759,30 @@ class Config(_Section):
                 f"feedback.law = {fb.law!r} acts on a measurement: add [measurement] with "
                 "efficiency (0 < eta <= 1) or imprecision"
             )
-        if self.measurement is not None and not fb.linear:
+        on_record = self.measurement is not None and not fb.linear
+        if fb.estimator not in (None, "none") and self.measurement is None:
             raise ValueError(
-                "[measurement] feeds a linear law: set feedback.law = 'cold-damping' or 'lqg' "
-                "(parametric feedback on the record is not implemented yet)"
+                f"feedback.estimator = {fb.estimator!r} estimates the modes from a record: add "
+                "[measurement] with efficiency (0 < eta <= 1) or imprecision"
             )
+        if on_record:
+            if fb.estimator != "kalman":
+                raise ValueError(
+                    "[measurement] with parametric feedback: the modulation's q q' comes from "
+                    "the Kalman estimate of the record (feedback.estimator = 'kalman'; the "
+                    "band-pass's phase at the loop's sample rate heats a modulated mode, "
+                    f"measured; got {fb.estimator!r}), or set a linear feedback.law"
+                )
+            if fb.signal == "none" or not (fb.strength > 0 or fb.schedule):
+                raise ValueError(
+                    "[measurement] with parametric feedback needs feedback.signal and "
+                    "strength (or a schedule), or a linear feedback.law"
+                )
+            if fb.delay > 0 or fb.detection_noise > 0 or fb.detector != "ideal":
+                raise ValueError(
+                    "[measurement]: the record's imprecision replaces feedback.detection_noise; "
+                    "feedback.delay and feedback.detector are not implemented on the record yet"
+                )
         wanted = {"record", "estimate", "estimate_rate"} & set(self.output.variables)
         if wanted and self.measurement is None:
             raise ValueError(
@@ -781,7 +794,7 @@ class Config(_Section):
                 "[measurement] needs run.method = 'fast' (the reference routes have no "
                 "measured loop)"
             )
-        if fb.linear:
+        if self.measurement is not None:
             self._rigid_system()  # the loop's own checks (modes, actuator), as ValueErrors
         return self
 
@@ -912,7 +925,7 @@ class Config(_Section):
             self._environment(),
             None if damping is None else tuple(damping),
         )
-        if not fb.linear or self.measurement is None:
+        if self.measurement is None:
             return system
         from .control.loop import measured_loop
 
@@ -920,7 +933,7 @@ class Config(_Section):
         imp = ms.imprecision
         loop = measured_loop(
             system,
-            law=fb.law,
+            law=fb.law or "parametric",
             estimator=fb.estimator,
             efficiency=ms.efficiency,
             imprecision=tuple(imp) if isinstance(imp, list) else imp,

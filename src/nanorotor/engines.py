@@ -101,8 +101,8 @@ FEATURES: tuple[Feature, ...] = (
         ),
     ),
     Feature(
-        "[measurement] with feedback.law = 'cold-damping' or 'lqg', output 'record', "
-        "'estimate', 'estimate_rate'",
+        "[measurement] (a measured loop: feedback.law = 'cold-damping', 'lqg', or parametric "
+        "on the record), output 'record', 'estimate', 'estimate_rate'",
         False,
         True,
         "the measured loop runs in the general kernel, on the modes of the one small-angle "

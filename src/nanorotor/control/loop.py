@@ -33,8 +33,9 @@ __all__ = [
     "measured_loop",
 ]
 
-#: the linear laws (``feedback.law``; "parametric" is the modulation of nanorotor.feedback)
-LAWS = ("cold-damping", "lqg")
+#: the laws of a measured loop: the linear ones (a torque) and parametric feedback on the record
+#: (the modulation of nanorotor.feedback with q q' from the estimate)
+LAWS = ("cold-damping", "lqg", "parametric")
 #: the estimators of a measured loop (``feedback.estimator``)
 ESTIMATORS = ("kalman", "bandpass")
 #: the actuators: an ideal torque about each mode axis, or the trap polarisation's angle in the
@@ -100,7 +101,7 @@ class MeasuredLoop:
             est = linear.kalman(model)
         else:
             est = linear.bandpass(model, width=self.bandpass_width)
-        if not mode.in_loop:
+        if not mode.in_loop or self.law == "parametric":
             return est, np.zeros(2)
         if self.law == "cold-damping":
             g = mode.gain
@@ -112,16 +113,21 @@ class MeasuredLoop:
             raise ValueError("feedback.law = 'lqg' needs feedback.estimator = 'kalman'")
         return est, linear.lqr_gain(model, rho)
 
-    def kernel_arrays(self, sample_time: float, temperature: float) -> dict[str, object]:
+    def kernel_arrays(
+        self, sample_time: float, temperature: float, rotor=None, feedback=None
+    ) -> dict[str, object]:
         """The kernel's loop fields (.integrators.rigid_kernel.RigidKernelParameters ctl_*) at
         the loop's ``sample_time`` (s, the kernel's step); a Kalman filter's prior is the
         thermal state at ``temperature`` (K): <theta^2> = k_B T/(J omega^2), <theta'^2> =
-        k_B T/J, the initial states' spread."""
+        k_B T/J, the initial states' spread. Parametric feedback on the record needs the
+        ``rotor`` and its ``feedback`` (signal): q q' = theta_hat^T H rate_hat with
+        H = M^-T (sum_t g_t g_t^T) M^-1, g_t the signal's gradients at R0 (Eq. R12)."""
         from ..integrators.loop_step import COEFFICIENTS, KALMAN
 
         coef = np.zeros((3, COEFFICIENTS))
         kal = np.zeros((3, KALMAN))
         sigma = np.zeros(3)
+        omega = np.zeros(3)
         for mode in self.modes:
             k = "xyz".index(mode.axis)
             est, gain = self.design(mode, sample_time)
@@ -136,6 +142,7 @@ class MeasuredLoop:
                 ]
             )
             sigma[k] = math.sqrt(mode.imprecision / sample_time)
+            omega[k] = mode.frequency
             if self.estimator == "kalman":
                 A, B, Q = mode.model(sample_time).discrete()
                 kT = sc.k * temperature
@@ -154,7 +161,20 @@ class MeasuredLoop:
             "ctl_sigma": sigma,
             "ctl_tmax": float(self.max_torque),
             "ctl_kalman": kal,
+            "ctl_parametric": self.law == "parametric",
+            "ctl_signal": self._signal_form(rotor, feedback),
+            "ctl_omega": omega,
         }
+
+    def _signal_form(self, rotor, feedback) -> np.ndarray:
+        """H (9,) row-major of :meth:`kernel_arrays` (zeros unless parametric)."""
+        if self.law != "parametric":
+            return np.zeros(9)
+        from ..models.rigid import signal_gradients
+
+        g = signal_gradients(rotor, feedback.signal)
+        Mi = np.linalg.inv(np.array(self.angle_matrix))
+        return np.ascontiguousarray(np.ravel(Mi.T @ (g.T @ g) @ Mi), dtype=np.float64)
 
 
 def _per_mode(value, name: str) -> tuple[float | None, float | None, float | None]:
@@ -193,12 +213,19 @@ def measured_loop(
     from ..modes import confined_modes as system_modes
 
     if law not in LAWS:
-        raise ValueError(f"feedback.law must be one of parametric, {', '.join(LAWS)}; got {law!r}")
+        raise ValueError(f"feedback.law must be one of {', '.join(LAWS)}; got {law!r}")
     if estimator not in ESTIMATORS:
         raise ValueError(
             f"feedback.law = {law!r} needs feedback.estimator = "
             f"{' or '.join(map(repr, ESTIMATORS))} (got {estimator!r})"
         )
+    if law == "parametric":
+        if estimator != "kalman":
+            raise ValueError(
+                "parametric feedback on the record needs feedback.estimator = 'kalman' (its "
+                f"prediction follows the applied modulation); got {estimator!r}"
+            )
+        modes = ()  # no torque: the modulation acts through the light
     if law == "lqg" and estimator != "kalman":
         raise ValueError(
             f"feedback.law = 'lqg' is the LQR gain on the Kalman estimate: set "

@@ -385,7 +385,7 @@ def rigid_kernel_parameters(
         delay=delay_steps,
         detector=detector,
         has_detector=has_detector,
-        **(loop.kernel_arrays(dt, temperature) if loop is not None else _NO_LOOP),
+        **(loop.kernel_arrays(dt, temperature, rotor, fb) if loop is not None else _NO_LOOP),
     )
 
 
@@ -400,6 +400,9 @@ _NO_LOOP = {
     "ctl_sigma": np.zeros(3),
     "ctl_tmax": math.inf,
     "ctl_kalman": np.zeros((3, 13)),
+    "ctl_parametric": False,
+    "ctl_signal": np.zeros(9),
+    "ctl_omega": np.zeros(3),
 }
 
 

@@ -103,6 +103,9 @@ class RigidKernelParameters(NamedTuple):
     ctl_sigma: np.ndarray  #: (3,) the imprecision's standard deviation per sample (rad)
     ctl_tmax: float  #: |T_k| <= ctl_tmax (N m)
     ctl_kalman: np.ndarray  #: (3, KALMAN) each Kalman mode's Riccati data (R = 0: not Kalman)
+    ctl_parametric: bool  #: the modulation's q q' is the estimate's, theta_hat^T H rate_hat
+    ctl_signal: np.ndarray  #: (9,) H row-major (parametric feedback on the record)
+    ctl_omega: np.ndarray  #: (3,) the measured modes' frequencies (rad/s; 0: not measured)
 
 
 # --------------------------------------------------------------------------------------------
@@ -465,6 +468,57 @@ def _loop_laws(st, spare, has, es, tl, rec, flip, c_cf, c_sig, c_tmax, c_tq):
         tl[2, l] = flip[2, l] * (c_tq[6] * T0 + c_tq[7] * T1 + c_tq[8] * T2)
 
 
+@njit(cache=True, fastmath=_FMV)
+def _loop_signal(rec, H, qqe):
+    """The estimate's q q' = theta_hat^T H rate_hat of every lane (1/s; a mode without a record
+    contributes nothing), for parametric feedback on the record."""
+    for l in range(qqe.shape[0]):
+        a0 = rec[3, l] if rec[3, l] == rec[3, l] else 0.0  # NaN: not measured
+        a1 = rec[4, l] if rec[4, l] == rec[4, l] else 0.0
+        a2 = rec[5, l] if rec[5, l] == rec[5, l] else 0.0
+        b0 = rec[6, l] if rec[6, l] == rec[6, l] else 0.0
+        b1 = rec[7, l] if rec[7, l] == rec[7, l] else 0.0
+        b2 = rec[8, l] if rec[8, l] == rec[8, l] else 0.0
+        qqe[l] = (
+            a0 * (H[0] * b0 + H[1] * b1 + H[2] * b2)
+            + a1 * (H[3] * b0 + H[4] * b1 + H[5] * b2)
+            + a2 * (H[6] * b0 + H[7] * b1 + H[8] * b2)
+        )
+
+
+@njit(cache=True, fastmath=_FMV)
+def _loop_modulated_prediction(es, rec, qqe, chir2, m_lo, m_hi, c_w, dt):
+    """Parametric feedback on the record: the estimator's prediction over the step with the
+    modulation m = clip(1 + chi R_f^2 q q'_est) the controller applies (it knows it), the
+    modes' stiffness scaled by m: s' = A(m) est with A(m) the undamped oscillator's propagator
+    at omega sqrt(m) (cosh for m < 0, unclipped). The gain stays that of the unmodulated filter
+    (its Riccati); without this prediction the filter's model, the bare oscillator, loses the
+    phase of a deeply modulated mode and the modulation heats it (docs/feedback.md)."""
+    for l in range(qqe.shape[0]):
+        m = min(max(1.0 + chir2 * qqe[l], m_lo), m_hi)
+        for k in range(3):
+            w = c_w[k]
+            if w == 0.0:
+                continue
+            a = rec[3 + k, l]
+            b = rec[6 + k, l]
+            if m > 0.0:
+                W = w * math.sqrt(m)
+                c = math.cos(W * dt)
+                sn = math.sin(W * dt)
+                es[2 * k, l] = c * a + (sn / W) * b
+                es[2 * k + 1, l] = -W * sn * a + c * b
+            elif m < 0.0:
+                W = w * math.sqrt(-m)
+                c = math.cosh(W * dt)
+                sn = math.sinh(W * dt)
+                es[2 * k, l] = c * a + (sn / W) * b
+                es[2 * k + 1, l] = W * sn * a + c * b
+            else:
+                es[2 * k, l] = a + dt * b
+                es[2 * k + 1, l] = b
+
+
 # --------------------------------------------------------------------------------------------
 # the kernel
 # --------------------------------------------------------------------------------------------
@@ -557,6 +611,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     c_sig = p.ctl_sigma
     c_tmax = p.ctl_tmax
     c_kal = p.ctl_kalman
+    c_par = p.ctl_parametric
+    c_H = p.ctl_signal
+    c_w = p.ctl_omega
     write_loop = out_loop.shape[1] == p.n_samples
     N = q0.shape[0]
     W = _LANES
@@ -615,6 +672,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
         tl = np.zeros((3, W))  # the loop's lab torque over the current step (N m)
         rec = np.zeros((9, W))  # record, theta_hat, rate_hat of the last measurement
         flip = np.ones((3, W))  # the nearest equilibrium's flip F_e = diag(flip)
+        qqe = np.zeros(W)  # the estimate's q q' (parametric feedback on the record)
         cfb = c_cf.copy()  # the block's coefficients (a Kalman mode's follow its Riccati)
         ric = c_kal[:, 10:13].copy()  # the Kalman modes' predicted covariances
         for l in range(W):
@@ -676,6 +734,11 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                         if c_kal[k, 9] > 0.0:
                             riccati_step(cfb[k], ric[k], c_kal[k])
                     _loop_laws(st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq)
+                    if c_par:
+                        _loop_signal(rec, c_H, qqe)
+                        _loop_modulated_prediction(
+                            es, rec, qqe, 0.0 if plain else chir2, m_lo, m_hi, c_w, dt
+                        )
                     if write_loop and _k == 0:
                         for l in range(m):
                             for c in range(9):
@@ -735,6 +798,18 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                             px[l] += tk * (u0 * gx + v0 * gy + r0 * gz)
                             py[l] += tk * (u1 * gx + v1 * gy + r1 * gz)
                             pz[l] += tk * (u2 * gx + v2 * gy + r2_ * gz)
+                    if ctl is not None and c_par and not plain:
+                        # parametric feedback on the record: m from the estimate, held
+                        for l in range(W):
+                            u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
+                                qw[l], qx[l], qy[l], qz[l]
+                            )
+                            tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
+                            f = tk * min(max(1.0 + chir2 * qqe[l], m_lo), m_hi)
+                            px[l] += tx * f
+                            py[l] += ty * f
+                            pz[l] += tz * f
+                        continue
                     if lab is not None and use_delay and not plain:
                         # the delayed measured signal: m constant over the kick
                         j0, j1, j2, j3, h0, h1, h2, h3, have = delayed_weights(
