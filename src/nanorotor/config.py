@@ -452,15 +452,26 @@ class MeasurementConfig(_Section):
     two-sided ``imprecision`` S_imp (rad^2/Hz; one value or one per mode x, y, z). Its
     backaction, the photon recoil, is on with it (noise.shot_noise)."""
 
-    efficiency: float | None = Field(default=None, gt=0, le=1)
+    efficiency: float | None = None
     imprecision: AnglePSD | list[AnglePSD] | None = None
 
     @model_validator(mode="after")
     def _one(self) -> MeasurementConfig:
-        if (self.efficiency is None) == (self.imprecision is None):
+        e, imp = self.efficiency, self.imprecision
+        if e is not None and imp is not None:
+            raise ValueError(
+                f"[measurement] takes efficiency or imprecision, not both (got efficiency = "
+                f"{e!r} and imprecision = {imp!r})"
+            )
+        if e is None and imp is None:
             raise ValueError(
                 "[measurement] takes efficiency (the quantum limit at that detection "
                 "efficiency) or imprecision (S_imp in rad^2/Hz): one of the two"
+            )
+        if e is not None and not (math.isfinite(e) and 0 < e <= 1):
+            raise ValueError(
+                "measurement.efficiency must be in (0, 1] (the fraction of the scattered "
+                f"light's information recorded; 1: the quantum limit), got {e!r}"
             )
         imp = self.imprecision
         vals = imp if isinstance(imp, list) else [] if imp is None else [imp]
@@ -786,8 +797,10 @@ class Config(_Section):
         wanted = {"record", "estimate", "estimate_rate"} & set(self.output.variables)
         if wanted and self.measurement is None:
             raise ValueError(
-                f"output.variables {', '.join(sorted(wanted))} are the measured loop's: add "
-                "[measurement] and a linear feedback.law"
+                f"output.variables {', '.join(sorted(wanted))} "
+                f"{'is' if len(wanted) == 1 else 'are'} the measured loop's: add [measurement] "
+                "(efficiency or imprecision) and feedback.law = 'cold-damping' or 'lqg' (or "
+                "parametric feedback with estimator = 'kalman')"
             )
         if self.measurement is not None and self.run.method == "reference":
             raise ValueError(
