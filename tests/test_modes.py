@@ -250,8 +250,9 @@ def test_a_symmetric_top_asking_for_occupation_runs_on_the_general_engine():
 @pytest.mark.parametrize("cfg", [EXAMPLE_CONFIG, DUMBBELL_CONFIG], ids=["example", "dumbbell"])
 def test_info_json_holds_the_modes(tmp_path, cfg):
     """``nanorotor info --json`` has a ``modes`` entry with, per confined mode, axis, frequency,
-    theta_zpf, thermal_rate and backaction_rate: those of modes.config_modes; the text info a
-    table of them."""
+    theta_zpf, thermal_rate and backaction_rate: those of modes.config_modes (and the measured
+    loop's measurement_rate, occupation_theory, occupation_minimum, null without a
+    [measurement]); the text info a table of them."""
     path = tmp_path / "c.toml"
     path.write_text(_toml(cfg))
     res = CliRunner().invoke(app, ["info", "--json", str(path)])
@@ -261,7 +262,10 @@ def test_info_json_holds_the_modes(tmp_path, cfg):
     assert entry["value"] == want and entry["unit"] == modes.MODE_UNITS
     assert [set(m) for m in entry["value"]] == [
         {"axis", "frequency", "theta_zpf", "thermal_rate", "backaction_rate"}
+        | set(modes.MEASURED_COLUMNS)
     ] * len(want)
+    # no [measurement]: the measured loop's fields are null (tests/test_info_loop.py)
+    assert all(m[k] is None for m in entry["value"] for k in modes.MEASURED_COLUMNS)
     assert len(want) == (3 if cfg is EXAMPLE_CONFIG else 2)
     text = CliRunner().invoke(app, ["info", str(path)])
     assert text.exit_code == 0 and "confined libration modes" in text.output

@@ -201,6 +201,8 @@ def _shown(value) -> str:
     """A value for the text table: numbers to 6 digits, lists element by element."""
     if isinstance(value, str):
         return value
+    if value is None:
+        return "–"
     if isinstance(value, list):
         return "[" + ", ".join(_shown(v) for v in value) + "]"
     return f"{value:.6g}"
@@ -215,7 +217,7 @@ def info(
     cfg = _load(config)
     q = derived_quantities(cfg)
     modes = confined_modes(cfg)
-    from .modes import MODE_COLUMNS, MODE_UNITS  # the modes table's columns and units
+    from .modes import MEASURED_COLUMNS, MODE_COLUMNS, MODE_UNITS  # the modes table's columns
 
     if as_json:
         entries = {k: {"value": v, "unit": u} for k, (v, u) in q.items()}
@@ -232,10 +234,16 @@ def info(
         table.add_row(k, _shown(v), u)
     out.print(table)
     mt = Table(title="confined libration modes (docs/modes.md)")
-    for _, header in MODE_COLUMNS:
-        mt.add_column(header, justify="right")
+    # the measured loop's columns only with a [measurement] (null without one)
+    columns = [
+        (key, header)
+        for key, header in MODE_COLUMNS
+        if key not in MEASURED_COLUMNS or any(m[key] is not None for m in modes)
+    ]
+    for _, header in columns:
+        mt.add_column(header, justify="right", overflow="fold")  # digits wrap, never cut
     for m in modes:
-        mt.add_row(*(_shown(m[key]) for key, _ in MODE_COLUMNS))
+        mt.add_row(*(_shown(m[key]) for key, _ in columns))
     out.print(mt)
 
 

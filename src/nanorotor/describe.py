@@ -40,13 +40,46 @@ def derived_quantities(cfg: Config) -> dict[str, Quantity]:
     [omega_x, omega_y, omega_z] about the lab axes at equilibrium (rad/s, 0 for a free axis)."""
     s = cfg.system()
     if cfg.particle.symmetric:
-        q = _symmetric_top_quantities(cfg, s)
+        q = _symmetric_top_quantities(cfg, _symmetric_system(cfg, s))
+        if cfg.engine == "general":  # (e.g. with a [measurement]): the step the run takes
+            q.update(_general_engine_step(cfg, s))
     else:
         q = _rigid_quantities(cfg, s)
     results, checkpoints = file_sizes(cfg)
     q["results file (estimated)"] = (float(results), "B")
     q["checkpoints while running (estimated)"] = (float(checkpoints), "B")
     return q
+
+
+def _symmetric_system(cfg: Config, s):
+    """The symmetric top's :class:`~nanorotor.system.System` of ``cfg``: ``s`` itself, or, where
+    the config runs on the general engine (``s`` a RigidSystem), the top built from the same
+    sections (its derived quantities are the top's whichever engine runs it)."""
+    from .rigid_system import RigidSystem
+
+    if not isinstance(s, RigidSystem):
+        return s
+    from .system import System
+
+    env = cfg.environment
+    return System(
+        cfg.particle.build(),
+        cfg.trap.build(),
+        cfg.feedback.build(),
+        env.temperature,
+        cfg._environment(),
+    )
+
+
+def _general_engine_step(cfg: Config, s) -> dict[str, Quantity]:
+    """The general engine's step for a symmetric top it runs (``s`` the RigidSystem)."""
+    from .modes import loop_sample_time
+
+    dt = loop_sample_time(cfg, s)
+    return {
+        "steps per period (general engine, the one that runs it)": (s.period / dt, "1"),
+        "time step (general engine)": (dt, "s"),
+    }
 
 
 def _symmetric_top_quantities(cfg: Config, s) -> dict[str, Quantity]:

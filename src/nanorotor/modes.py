@@ -55,7 +55,10 @@ __all__ = [
     "occupation",
     "confined_modes",
     "config_modes",
+    "measured_modes",
+    "loop_sample_time",
     "MODE_COLUMNS",
+    "MEASURED_COLUMNS",
     "MODE_UNITS",
 ]
 
@@ -69,11 +72,19 @@ MODE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("theta_zpf", "theta_zpf (rad)"),
     ("thermal_rate", "thermal (phonons/s)"),
     ("backaction_rate", "backaction (phonons/s)"),
+    ("measurement_rate", "measurement (phonons/s)"),
+    ("occupation_theory", "n theory (phonons)"),
+    ("occupation_minimum", "n minimum (phonons)"),
 )
+
+#: the columns of :data:`MODE_COLUMNS` that a config's ``[measurement]`` fills (null without)
+MEASURED_COLUMNS: tuple[str, ...] = ("measurement_rate", "occupation_theory", "occupation_minimum")
 
 #: units of the fields of :meth:`Mode.as_info` (``nanorotor info --json``, entry ``modes``)
 MODE_UNITS = (
-    "axis: lab axis; frequency: rad/s; theta_zpf: rad; thermal_rate, backaction_rate: phonons/s"
+    "axis: lab axis; frequency: rad/s; theta_zpf: rad; thermal_rate, backaction_rate, "
+    "measurement_rate: phonons/s; occupation_theory, occupation_minimum: phonons (null: no "
+    "[measurement], or no steady state)"
 )
 
 
@@ -83,7 +94,13 @@ class Mode:
     omega_k (rad/s), ``vector`` V_k (lab rotation components per unit mode coordinate,
     kg^-1/2 m^-1), ``moment`` J_k = 1/|V_k|^2 (kg m^2), ``theta_zpf`` (rad), ``damping_rate``
     Gamma_k (1/s, energy decay by the gas), ``thermal_rate`` and ``backaction_rate``
-    (phonons/s)."""
+    (phonons/s); with a measured loop (:func:`measured_modes`; None without one)
+    ``measurement_rate`` Gamma_meas = theta_zpf^2/(4 S_imp) (phonons/s), ``occupation_theory``
+    (phonons: the linear theory's steady state of the configured law at the loop's sample time;
+    None for a mode the law leaves alone without gas damping, which has none) and
+    ``occupation_minimum`` (phonons: control.linear.occupation_minimum, the lower of optimal
+    cold damping and optimal LQG on the Kalman estimate, at this imprecision and sample
+    time)."""
 
     axis: str
     frequency: float
@@ -93,6 +110,9 @@ class Mode:
     damping_rate: float
     thermal_rate: float
     backaction_rate: float
+    measurement_rate: float | None = None
+    occupation_theory: float | None = None
+    occupation_minimum: float | None = None
 
     def as_info(self) -> dict[str, float | str]:
         """The fields ``nanorotor info --json`` reports (units: :data:`MODE_UNITS`)."""
@@ -246,7 +266,70 @@ def confined_modes(system: RigidSystem) -> list[Mode]:
     ]
 
 
+def measured_modes(system: RigidSystem, sample_time: float) -> list[Mode]:
+    """:func:`confined_modes` of ``system`` with the fields of its measured loop
+    (``system.loop``, nanorotor.control.loop.MeasuredLoop) at the loop's ``sample_time`` (s,
+    the kernel's step) from the linear theory (nanorotor.control.linear, docs/feedback.md):
+    ``measurement_rate`` (Eq. F7), ``occupation_theory`` (the stationary closed loop of the
+    configured law and estimator, Eqs. F16-F18, at the sample instants; for a mode the law
+    does not act on, the estimator's loop at zero gain, i.e. the gas equilibrium heated by
+    the backaction, when the gas damps it, else None: it heats without bound) and
+    ``occupation_minimum`` (control.linear.occupation_minimum). Without a loop the fields are
+    None. Imports scipy (the linear theory) only with a loop."""
+    from dataclasses import replace
+
+    out = confined_modes(system)
+    loop = getattr(system, "loop", None)
+    if loop is None:
+        return out
+    from .control import linear
+
+    by_axis = {m.axis: m for m in loop.modes}
+    filled = []
+    for mode in out:
+        lm = by_axis[mode.axis]
+        model = lm.model(sample_time)
+        theory = None
+        if lm.in_loop or lm.damping > 0:
+            try:
+                theory = linear.steady_state(model, *loop.design(lm, sample_time)).occupation
+            except ValueError:  # no stationary state at this gain
+                theory = None
+        filled.append(
+            replace(
+                mode,
+                measurement_rate=float(model.measurement_rate),
+                occupation_theory=None if theory is None else float(theory),
+                occupation_minimum=float(linear.occupation_minimum(model)),
+            )
+        )
+    return filled
+
+
 def config_modes(cfg: Config) -> list[Mode]:
     """:func:`confined_modes` of a config's body, a symmetric top through its general-body
-    conversion (the one the general engine runs)."""
-    return confined_modes(cfg._rigid_system())
+    conversion (the one the general engine runs); with a ``[measurement]``, the measured loop's
+    fields at the kernel's step (:func:`measured_modes`, :func:`loop_sample_time`)."""
+    system = cfg._rigid_system()
+    if getattr(system, "loop", None) is None:
+        return confined_modes(system)
+    return measured_modes(system, loop_sample_time(cfg, system))
+
+
+def loop_sample_time(cfg: Config, system: RigidSystem) -> float:
+    """The measured loop's sample time (s): the general engine's step for ``cfg``'s run (the
+    step a run designs its loop at; fast_rigid.rigid_step with the ensemble's rate bound)."""
+    from .ensemble import rigid_kinetic, rigid_max_rate
+    from .integrators.fast_rigid import rigid_step
+
+    dt, _ = rigid_step(
+        system.rotor,
+        system.feedback,
+        cfg.output.sample_interval,
+        steps_per_period=cfg.run.steps_per_period,
+        temperature=system.temperature,
+        max_rate=rigid_max_rate(cfg, system),
+        kinetic=rigid_kinetic(cfg),
+        integrator=cfg.run.integrator,
+    )
+    return float(dt)
