@@ -196,11 +196,11 @@ def test_info_without_measurement_has_null_loop_fields_and_no_columns(tmp_path):
         assert m["measurement_rate"] is None
         assert m["occupation_theory"] is None and m["occupation_minimum"] is None
     text = _info(tmp_path, DUMBBELL)
-    assert text.exit_code == 0 and "measurement (phonons/s)" not in text.output
+    assert text.exit_code == 0 and "minimum" not in text.output
     text = _info(tmp_path, CASES["dumbbell-cold-2.6e3"])
     assert text.exit_code == 0, text.output
-    for header in ("measurement (phonons/s)", "n theory (phonons)", "n minimum (phonons)"):
-        assert header in text.output
+    for word in ("theory", "minimum"):  # a narrow console (80 columns) wraps the headers
+        assert word in text.output
 
 
 # --------------------------------------------------------------------------------------------

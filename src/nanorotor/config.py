@@ -774,7 +774,8 @@ class Config(_Section):
         if fb.estimator not in (None, "none") and self.measurement is None:
             raise ValueError(
                 f"feedback.estimator = {fb.estimator!r} estimates the modes from a record: add "
-                "[measurement] with efficiency (0 < eta <= 1) or imprecision"
+                "[measurement] with efficiency (0 < eta <= 1) or imprecision, for a linear "
+                "feedback.law or parametric feedback on the record"
             )
         if on_record:
             if fb.estimator != "kalman":
