@@ -36,3 +36,30 @@ def test_reproduce_all_with_three_trajectories(tmp_path):
     initial = [v for k, v in rows.items() if "initial" in k.lower() or "t = 0" in k]
     assert initial and all(50.0 < v < 3000.0 for v in initial), rows
     assert list(out.glob("*.nc")), "no data files written"
+
+
+def test_reproduce_feedback_writes_its_figure_and_summary(tmp_path, monkeypatch):
+    """`nanorotor reproduce feedback` with 3 trajectories and short runs: the figure, the
+    summary's per-point rows (eta, law, gain, theory, simulated, SE, z) and the notes on
+    parametric feedback and Gao et al. (the agreement itself is tested elsewhere)."""
+    from nanorotor.reproduce import feedback
+
+    monkeypatch.setattr(feedback, "EFFICIENCIES", (0.1, 1.0))
+    monkeypatch.setattr(feedback, "SWEEP_DAMPING", (1e3, 1e4))
+    monkeypatch.setattr(feedback, "DURATION_RANGE", (2e-4, 4e-4))
+    out = tmp_path / "repro"
+    args = ["reproduce", "feedback", "--trajectories", "3", "--out", str(out)]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    entry = json.loads((out / "summary.json").read_text())["feedback"]
+    assert entry["figures"] == ["feedback.png"]
+    assert (out / "feedback.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    points = [r for r in entry["rows"] if "law" in r]
+    assert len(points) == 2 * 2 + 2
+    assert {(r["eta"], r["law"]) for r in points} >= {(0.1, "lqg"), (1.0, "cold-damping")}
+    for r in points:
+        assert r["theory"] > 0 and math.isfinite(r["simulated"]) and r["se"] > 0, r
+        assert math.isfinite(r["z"]) and r["gain"] > 0, r
+    notes = " ".join(r["quantity"] + r["note"] for r in entry["rows"])
+    assert "not implemented yet" in notes and "2402.19245" in notes
+    assert "### feedback (3 trajectories" in (out / "summary.md").read_text()

@@ -299,7 +299,9 @@ def detect(
 def reproduce(
     target: Annotated[
         str,
-        typer.Argument(help="fig2 | fig3 | fig4 | fig5 | checks | noise | asymmetric | all"),
+        typer.Argument(
+            help="fig2 | fig3 | fig4 | fig5 | checks | noise | asymmetric | feedback | all"
+        ),
     ] = "all",
     trajectories: Annotated[
         int | None, typer.Option(help="trajectories per ensemble; default: the paper's counts")

@@ -1,5 +1,7 @@
-"""Reproduce the paper: ``nanorotor reproduce fig2|fig3|fig4|fig5|checks|noise|asymmetric|all``
-(``asymmetric`` goes beyond the paper: a triaxial body with three librations)."""
+"""Reproduce the paper:
+``nanorotor reproduce fig2|fig3|fig4|fig5|checks|noise|asymmetric|feedback|all``
+(``asymmetric`` and ``feedback`` go beyond the paper: a triaxial body with three librations;
+the measured feedback loop against its linear theory)."""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ TARGET_MODULES = {
     "checks": "checks",
     "noise": "sec5_noise",  # Sec. V: gas and shot noise
     "asymmetric": "asymmetric",  # beyond the paper: a triaxial body, three librations
+    "feedback": "feedback",  # beyond the paper: the measured loop vs its linear theory
 }
 TARGETS = tuple(TARGET_MODULES)
 #: the paper's counts (Fig. 3: 12,000 runs; Fig. 4(b): 1000 per point; single trajectories)
@@ -28,6 +31,7 @@ DEFAULT_TRAJECTORIES = {
     "checks": 200,
     "noise": 1000,
     "asymmetric": 100,
+    "feedback": 200,
 }
 
 
