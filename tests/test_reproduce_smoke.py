@@ -46,6 +46,9 @@ def test_reproduce_feedback_writes_its_figure_and_summary(tmp_path, monkeypatch)
 
     monkeypatch.setattr(feedback, "EFFICIENCIES", (0.1, 1.0))
     monkeypatch.setattr(feedback, "SWEEP_DAMPING", (1e3, 1e4))
+    monkeypatch.setattr(feedback, "ASYMMETRIC_EFFICIENCIES", (0.3,))
+    monkeypatch.setattr(feedback, "THEORY_POINTS", 3)
+    monkeypatch.setattr(feedback, "ASYMMETRIC_THEORY_POINTS", 2)
     monkeypatch.setattr(feedback, "DURATION_RANGE", (2e-4, 4e-4))
     out = tmp_path / "repro"
     args = ["reproduce", "feedback", "--trajectories", "3", "--out", str(out)]
@@ -55,7 +58,8 @@ def test_reproduce_feedback_writes_its_figure_and_summary(tmp_path, monkeypatch)
     assert entry["figures"] == ["feedback.png"]
     assert (out / "feedback.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     points = [r for r in entry["rows"] if "law" in r]
-    assert len(points) == 2 * 2 + 2
+    assert len(points) == 2 * 2 + 2 + 3  # (a) two laws, (b), (c) the three librations
+    assert {r["axis"] for r in points if "axis" in r} == {"x", "y", "z"}
     assert {(r["eta"], r["law"]) for r in points} >= {(0.1, "lqg"), (1.0, "cold-damping")}
     for r in points:
         assert r["theory"] > 0 and math.isfinite(r["simulated"]) and r["se"] > 0, r

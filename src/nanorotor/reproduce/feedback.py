@@ -15,6 +15,11 @@ time average over the second half of the run, 3-SE bars), with the weak-measurem
 
 (b) The occupation against the cold-damping gain gamma_fb at eta = SWEEP_EFFICIENCY.
 
+(c) The asymmetric example body (models.rigid.EXAMPLE_BODY: a ``shape = "rigid"`` body in
+1.4e7 V/m at ellipticity 0.39, three librations) under LQG at its optimum against eta, each mode
+against its own theory and weak-measurement limit. A body given by its tensors has no gas model:
+its damping is the dumbbell's at PRESSURE on every axis (ASYMMETRIC_DAMPING).
+
 Each point starts thermal at (n_theory + 1/2) hbar omega / k_B (near its steady state) and runs
 for SETTLE / gamma_ref, clipped to DURATION_RANGE, with gamma_ref = 4 sqrt(Gamma_tot Gamma_meas)
 (the weak-measurement optimum of cold damping, at which the Kalman estimate settles) or the
@@ -32,6 +37,7 @@ import numpy as np
 
 from .. import constants as sc
 from ..config import Config
+from ..models import rigid
 from ..plots import plt
 from .common import Summary, paper_config, run_to_file
 
@@ -60,6 +66,23 @@ LAWS = ("cold-damping", "lqg")
 #: efficiency 0.5 % (backward scattering). Particle, pressure, power and frequencies: not found.
 GAO = {"efficiency": 0.005, "occupation": 84.0, "temperature": 1.3e-3}
 
+#: (c): the asymmetric example body (models.rigid.EXAMPLE_BODY, as tests/test_rigid_lab.py's
+#: table body but with its diagonal polarizability) in its field, 1.4e7 V/m, ellipticity 0.39
+ASYMMETRIC_BODY = {
+    "shape": "rigid",
+    "mass": "2.06e-17 kg",
+    "moments_of_inertia": list(rigid.EXAMPLE_BODY["moments_of_inertia"]),
+    "polarizability": list(rigid.EXAMPLE_BODY["polarizability"]),
+    "feedback_length": "85 nm",
+}
+#: 1/s: a body given by its tensors has no gas model; the dumbbell's gas damping at PRESSURE
+#: (4.25e-5 1/s) on every axis
+ASYMMETRIC_DAMPING = 4.25e-5
+ASYMMETRIC_EFFICIENCIES = EFFICIENCIES
+#: the theory lines' eta grids (log, 0.003 .. 1): the optimal gains cost ~0.6 s per point
+THEORY_POINTS = 17
+ASYMMETRIC_THEORY_POINTS = 9
+
 
 def feedback_config(
     efficiency: float,
@@ -70,12 +93,35 @@ def feedback_config(
     duration: float = 4e-3,
     trajectories: int = 100,
     seed: int = 1,
+    body: str = "dumbbell",
 ) -> Config:
     """The set-up above: ``law`` "cold-damping" (``gain`` gamma_fb in 1/s) or "lqg" (``gain``
     the control cost rho), "optimal" for the law's optimum; ``temperature`` the initial thermal
-    states' (K)."""
+    states' (K); ``body`` "dumbbell" (the paper's) or "asymmetric" (:data:`ASYMMETRIC_BODY`)."""
     fb = {"signal": "none", "strength": 0.0, "law": law, "estimator": "kalman"}
     fb["damping" if law == "cold-damping" else "control_cost"] = gain
+    if body == "asymmetric":
+        from ..config import parse_config
+
+        ex = rigid.EXAMPLE_BODY
+        data = {
+            "particle": ASYMMETRIC_BODY,
+            "trap": {
+                "field_amplitude": f"{ex['field_amplitude']:g} V/m",
+                "ellipticity": ex["ellipticity"],
+            },
+            "feedback": {k: v for k, v in fb.items() if k not in ("signal", "strength")},
+            "measurement": {"efficiency": efficiency},
+            "environment": {
+                "temperature": temperature,
+                "gas_temperature": GAS_TEMPERATURE,
+                "pressure": PRESSURE,
+                "rotational_damping": [ASYMMETRIC_DAMPING] * 3,
+            },
+            "run": {"trajectories": trajectories, "duration": duration, "seed": seed},
+            "output": {"sample_interval": SAMPLE_INTERVAL, "variables": ["occupation"]},
+        }
+        return parse_config(data, "(reproduce feedback, asymmetric)")
     return paper_config(
         feedback=fb,
         measurement={"efficiency": efficiency},
@@ -126,10 +172,12 @@ def _theory(config: Config, dt: float) -> dict:
     return out
 
 
-def _curves(model, efficiencies: np.ndarray, dampings: np.ndarray, base_eta: float) -> dict:
-    """The theory lines: cold damping (optimal), LQG (optimal) and the weak-measurement limit
-    against eta (the imprecision at the quantum limit scales as 1/eta), and cold damping against
-    gamma_fb at ``base_eta`` (the eta of ``model``)."""
+def _curves(
+    model, efficiencies: np.ndarray, dampings: np.ndarray, base_eta: float, laws=LAWS
+) -> dict:
+    """The theory lines: ``laws`` at their optima (cold damping, LQG) and the weak-measurement
+    limit against eta (the imprecision at the quantum limit scales as 1/eta), and cold damping
+    against gamma_fb at ``base_eta`` (the eta of ``model``)."""
     from dataclasses import replace
 
     from ..control import linear
@@ -138,13 +186,12 @@ def _curves(model, efficiencies: np.ndarray, dampings: np.ndarray, base_eta: flo
     for eta in efficiencies:
         m = replace(model, imprecision=model.imprecision * base_eta / eta)
         est = linear.kalman(m)
-        cd.append(
-            linear.steady_state(
-                m, est, linear.cold_damping_gain(m, linear.optimal_damping(m))
-            ).occupation
-        )
-        L = linear.lqr_gain(m, linear.optimal_control_cost(m))
-        lqg.append(linear.steady_state(m, est, L).occupation)
+        if "cold-damping" in laws:
+            L = linear.cold_damping_gain(m, linear.optimal_damping(m))
+            cd.append(linear.steady_state(m, est, L).occupation)
+        if "lqg" in laws:
+            L = linear.lqr_gain(m, linear.optimal_control_cost(m))
+            lqg.append(linear.steady_state(m, est, L).occupation)
         lim.append(linear.weak_measurement_limit(m))
     est = linear.kalman(model)
     sweep = []
@@ -171,17 +218,21 @@ def _rate(theory: dict, gain) -> float:
     return min(rate, float(gain)) if isinstance(gain, int | float) else rate
 
 
-def _simulate(efficiency, law, gain, out: Path, name, trajectories, seed, workers, progress):
-    """One point: (theory per mode, per-trajectory time averages of the mean over the confined
-    modes, duration, initial temperature, dt)."""
-    probe = feedback_config(efficiency, law, gain)
+def _simulate(
+    efficiency, law, gain, out: Path, name, trajectories, seed, workers, progress, body="dumbbell"
+):
+    """One point: (theory per mode, per-trajectory time averages (trajectory, mode) of the
+    confined modes in the theory's order, duration, initial temperature, dt)."""
+    probe = feedback_config(efficiency, law, gain, body=body)
     dt = _step(probe)
     theory = _theory(probe, dt)
     duration = float(np.clip(SETTLE / _rate(theory, gain), *DURATION_RANGE))
     duration = SAMPLE_INTERVAL * math.ceil(duration / SAMPLE_INTERVAL - 1e-9)
-    n_th = float(np.mean([t["occupation"] for t in theory.values()]))
-    w = float(np.mean([t["frequency"] for t in theory.values()]))
-    temperature = (n_th + 0.5) * sc.hbar * w / sc.k
+    temperature = float(
+        np.mean(
+            [(t["occupation"] + 0.5) * sc.hbar * t["frequency"] / sc.k for t in theory.values()]
+        )
+    )
     cfg = feedback_config(
         efficiency,
         law,
@@ -190,17 +241,19 @@ def _simulate(efficiency, law, gain, out: Path, name, trajectories, seed, worker
         duration=duration,
         trajectories=trajectories,
         seed=seed,
+        body=body,
     )
     ds = run_to_file(cfg, out / f"feedback_{name}.nc", workers=workers, progress=progress)
     occ = ds["occupation"].values  # (trajectory, time, mode)
     axes = [list(ds["mode"].values).index(a) for a in theory]
     half = occ.shape[1] // 2
-    per_traj = occ[:, half:, :][:, :, axes].mean(axis=(1, 2))
+    per_traj = occ[:, half:, :][:, :, axes].mean(axis=1)
     ds.close()
     return theory, per_traj, duration, temperature, dt
 
 
 def _point(theory: dict, per_traj: np.ndarray) -> dict:
+    """Mean, SE and z of the per-trajectory values (trajectory,) against the mean theory."""
     n = per_traj.size
     mean = float(per_traj.mean())
     se = float(per_traj.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
@@ -233,7 +286,7 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
             theory, per_traj, duration, temp, dt = _simulate(
                 eta, law, "optimal", out, name, trajectories, seed, workers, progress
             )
-            p = _point(theory, per_traj)
+            p = _point(theory, per_traj.mean(axis=1))
             gain = float(np.mean([t["gain"] for t in theory.values()]))
             limit = float(np.mean([t["limit"] for t in theory.values()]))
             points.append({"panel": "a", "eta": eta, "law": law, "gain": gain, **p})
@@ -244,21 +297,46 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
         theory, per_traj, duration, temp, dt = _simulate(
             SWEEP_EFFICIENCY, "cold-damping", g, out, name, trajectories, seed, workers, progress
         )
-        p = _point(theory, per_traj)
+        p = _point(theory, per_traj.mean(axis=1))
         limit = float(np.mean([t["limit"] for t in theory.values()]))
         points.append(
             {"panel": "b", "eta": SWEEP_EFFICIENCY, "law": "cold-damping", "gain": g, **p}
         )
         _add(s, "(b)", SWEEP_EFFICIENCY, "cold-damping", g, p, duration, temp, limit)
+    # (c) the asymmetric body: LQG at its optimum, each libration against its own theory
+    asym = []
+    for eta in ASYMMETRIC_EFFICIENCIES:
+        theory, per_traj, duration, temp, dt_a = _simulate(
+            eta, "lqg", "optimal", out, f"asymmetric_eta{eta:g}", trajectories, seed, workers,
+            progress, body="asymmetric",
+        )  # fmt: skip
+        for j, (axis, th) in enumerate(theory.items()):
+            p = _point({axis: th}, per_traj[:, j])
+            asym.append({"panel": "c", "eta": eta, "law": "lqg", "axis": axis, "gain": th["gain"],
+                         "frequency": th["frequency"], **p})  # fmt: skip
+            _add(s, f"(c) asymmetric body, mode {axis}:", eta, "lqg", th["gain"], p, duration,
+                 temp, th["limit"])  # fmt: skip
+            s.rows[-1]["axis"] = axis
+    a_cfg = feedback_config(SWEEP_EFFICIENCY, "lqg", body="asymmetric")
+    a_theory = _theory(a_cfg, _step(a_cfg))
     # the theory lines
     base_cfg = feedback_config(SWEEP_EFFICIENCY, "cold-damping")
     dt = _step(base_cfg)
     base = next(iter(_theory(base_cfg, dt).values()))
     model = base["model"]
-    etas = np.geomspace(0.003, 1.0, 25)
+    etas = np.geomspace(0.003, 1.0, THEORY_POINTS)
     dampings = np.geomspace(100.0, 1e7, 51)
     curves = _curves(model, etas, dampings, SWEEP_EFFICIENCY)
-    _figure(out / "feedback.png", points, etas, dampings, curves, base, trajectories)
+    a_etas = np.geomspace(0.003, 1.0, ASYMMETRIC_THEORY_POINTS)
+    a_curves = {
+        axis: _curves(th["model"], a_etas, dampings[:1], SWEEP_EFFICIENCY, laws=("lqg",))
+        for axis, th in a_theory.items()
+    }
+    _figure(
+        out / "feedback.png", points, etas, dampings, curves, base, trajectories, asym,
+        (a_etas, a_curves),
+    )  # fmt: skip
+    points = points + asym
     # the context: heating rates, parametric feedback, Gao et al.
     gas = model.damping * sc.k * GAS_TEMPERATURE / (sc.hbar * model.frequency)
     s.add(
@@ -324,8 +402,10 @@ def _add(s: Summary, panel, eta, law, gain, p, duration, temp, limit) -> None:
             s.rows[-1][key] = None
 
 
-def _figure(path: Path, points, etas, dampings, curves, base, trajectories: int) -> None:
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8))
+def _figure(
+    path: Path, points, etas, dampings, curves, base, trajectories: int, asym, a_curves
+) -> None:
+    fig, (ax, bx, cx) = plt.subplots(1, 3, figsize=(18, 5))
     colors = {"cold-damping": "C0", "lqg": "C1"}
     for law in LAWS:
         ax.loglog(etas, curves[law], color=colors[law], label=f"{law}, theory (optimal gain)")
@@ -366,6 +446,28 @@ def _figure(path: Path, points, etas, dampings, curves, base, trajectories: int)
     bx.set_ylabel("occupation (phonons)")
     bx.set_title(f"(b) eta = {SWEEP_EFFICIENCY:g}: occupation vs gain", fontsize=9)
     bx.legend(fontsize=8)
+    a_etas, a_curves = a_curves
+    for k, (axis, c) in enumerate(a_curves.items()):
+        color = f"C{k + 2}"
+        cx.loglog(a_etas, c["lqg"], color=color, label=f"mode {axis}, LQG theory")
+        cx.loglog(a_etas, c["limit"], color=color, ls="--", lw=0.8)
+        pts = [p for p in asym if p["axis"] == axis]
+        cx.errorbar(
+            [p["eta"] for p in pts],
+            [p["mean"] for p in pts],
+            yerr=[3 * p["se"] if math.isfinite(p["se"]) else 0.0 for p in pts],
+            fmt="o",
+            color=color,
+            ms=4,
+            capsize=3,
+            label=f"mode {axis} ({pts[0]['frequency']:.3g} rad/s), simulation (3 SE)",
+        )
+    cx.set_xlabel("measurement efficiency eta")
+    cx.set_ylabel("occupation (phonons)")
+    cx.set_title(
+        "(c) asymmetric example body, LQG (optimal); dashed: weak-measurement limits", fontsize=9
+    )
+    cx.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
