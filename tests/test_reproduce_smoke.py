@@ -50,6 +50,7 @@ def test_reproduce_feedback_writes_its_figure_and_summary(tmp_path, monkeypatch)
     monkeypatch.setattr(feedback, "THEORY_POINTS", 3)
     monkeypatch.setattr(feedback, "ASYMMETRIC_THEORY_POINTS", 2)
     monkeypatch.setattr(feedback, "DURATION_RANGE", (2e-4, 4e-4))
+    monkeypatch.setattr(feedback, "PARAMETRIC_DURATION", 2e-4)
     out = tmp_path / "repro"
     args = ["reproduce", "feedback", "--trajectories", "3", "--out", str(out)]
     res = CliRunner().invoke(app, args)
@@ -65,5 +66,6 @@ def test_reproduce_feedback_writes_its_figure_and_summary(tmp_path, monkeypatch)
         assert r["theory"] > 0 and math.isfinite(r["simulated"]) and r["se"] > 0, r
         assert math.isfinite(r["z"]) and r["gain"] > 0, r
     notes = " ".join(r["quantity"] + r["note"] for r in entry["rows"])
-    assert "not implemented yet" in notes and "2402.19245" in notes
+    assert "parametric feedback" in notes and "on the record at eta = 0.005" in notes
+    assert "2402.19245" in notes
     assert "### feedback (3 trajectories" in (out / "summary.md").read_text()

@@ -262,17 +262,75 @@ def _point(theory: dict, per_traj: np.ndarray) -> dict:
     return {"theory": th, "mean": mean, "se": se, "z": z}
 
 
-def _parametric_refused() -> str:
-    """The config's message for parametric feedback on the measured record."""
-    from ..config import parse_config
+#: parametric feedback on the record (docs/feedback.md): the paper's signal py+pz, chi, the loop
+#: at 40 samples per period (the hold of m over a sample costs cooling at the default step)
+PARAMETRIC = {"signal": "py+pz", "strength": 1e12, "steps_per_period": 40}
+PARAMETRIC_TEMPERATURE = 1.5e-3  #: K, the initial states (near the steady state, ~100 phonons)
+PARAMETRIC_DURATION = 8e-3  #: s (the last half averaged)
 
-    data = feedback_config(0.1, "cold-damping").to_toml_dict()
-    data["feedback"] = {"law": "parametric", "signal": "py", "strength": 1e7}
-    try:
-        parse_config(data, "(reproduce feedback)")
-    except ValueError as exc:
-        return str(exc).strip().splitlines()[-1]
-    return "accepted (unexpected)"
+
+def parametric_config(efficiency: float | None, trajectories: int, seed: int) -> Config:
+    """Parametric feedback (:data:`PARAMETRIC`) on the dumbbell at 1e-6 Pa: on the Kalman
+    estimate of the record at ``efficiency``, or (None) on the ideal signal with the same shot
+    noise."""
+    fb = {"signal": PARAMETRIC["signal"], "strength": PARAMETRIC["strength"]}
+    extra = {}
+    if efficiency is None:
+        extra["noise"] = {"shot_noise": True}
+    else:
+        fb["estimator"] = "kalman"
+        extra["measurement"] = {"efficiency": efficiency}
+    from ..config import parse_config
+    from ..rigid_system import symmetric_top_trap
+
+    base = paper_config()
+    # the field E0 that gives the paper's omega (the general engine's, whose shot noise follows
+    # from it; noise.shot_noise with trap.angular_frequency is refused there)
+    e0 = symmetric_top_trap(base.particle.build(), base.trap.build()).field_amplitude
+    data = base.to_toml_dict()
+    for key in ("angular_frequency", "power", "numerical_aperture"):
+        data["trap"].pop(key, None)
+    data["trap"]["field_amplitude"] = e0
+    data["feedback"] = fb
+    data["environment"].update(
+        temperature=PARAMETRIC_TEMPERATURE, gas_temperature=GAS_TEMPERATURE, pressure=PRESSURE
+    )
+    data["run"].update(
+        trajectories=trajectories,
+        duration=PARAMETRIC_DURATION,
+        seed=seed,
+        engine="general",
+        steps_per_period=PARAMETRIC["steps_per_period"],
+    )
+    data["output"] = {"sample_interval": SAMPLE_INTERVAL, "variables": ["occupation"]}
+    data.update(extra)
+    return parse_config(data, "(reproduce feedback, parametric)")
+
+
+def _parametric_points(s: Summary, out: Path, trajectories, seed, workers, progress) -> None:
+    """Summary rows: parametric feedback on the ideal signal and on the record at Gao et al.'s
+    eta = 0.5 % and at 1, the steady occupation of the librations (mean of y and z)."""
+    for eta in (None, 1.0, GAO["efficiency"]):
+        cfg = parametric_config(eta, trajectories, seed)
+        name = "ideal" if eta is None else f"eta{eta:g}"
+        ds = run_to_file(cfg, out / f"feedback_parametric_{name}.nc", workers=workers,
+                         progress=progress)  # fmt: skip
+        occ = ds["occupation"].values[:, :, 1:]  # modes y, z (x is the free spin)
+        ds.close()
+        per = occ[:, occ.shape[1] // 2 :].mean(axis=(1, 2))
+        se = float(per.std(ddof=1) / math.sqrt(per.size)) if per.size > 1 else math.nan
+        label = "the ideal signal" if eta is None else f"the record at eta = {eta:g}"
+        s.add(
+            f"parametric feedback (py+pz, chi = {PARAMETRIC['strength']:g} s/m^2) on {label}",
+            float(per.mean()),
+            se,
+            unit="phonons",
+            note=(
+                f"dumbbell at {PRESSURE:g} Pa, {PARAMETRIC_DURATION * 1e3:g} ms from "
+                f"{PARAMETRIC_TEMPERATURE * 1e3:g} mK, the last half averaged; "
+                f"{PARAMETRIC['steps_per_period']} loop samples per period"
+            ),
+        )
 
 
 def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progress=None):
@@ -356,11 +414,7 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
         float(np.max(np.abs(z))) if z.size else math.nan,
         note=f"{z.size} points, rms z {float(np.sqrt(np.mean(z**2))) if z.size else math.nan:.3g}",
     )
-    s.add(
-        "parametric feedback on the measured record",
-        None,
-        note="not implemented yet: the config refuses it (" + _parametric_refused() + ")",
-    )
+    _parametric_points(s, out, trajectories, seed, workers, progress)
     floor = 0.5 * (1.0 / math.sqrt(GAO["efficiency"]) - 1.0)
     dumbbell = float(np.interp(math.log(GAO["efficiency"]), np.log(etas), curves["lqg"]))
     w_gao = sc.k * GAO["temperature"] / (sc.hbar * (GAO["occupation"] + 0.5))
@@ -374,7 +428,8 @@ def run(out: Path, trajectories: int = 200, seed: int = 1, workers=None, progres
             "(1/sqrt(eta) - 1)/2; the dumbbell here (1e-6 Pa, LQG) reaches "
             f"{dumbbell:.3g}. Their particle, pressure, power and frequencies were not found "
             "(only the abstract); 1.3 mK = 84 phonons implies omega ~ "
-            f"{w_gao:.3g} rad/s (derived). Parametric feedback is not simulated."
+            f"{w_gao:.3g} rad/s (derived). Parametric feedback on the record: the rows above "
+            "(the dumbbell's, not their particle)."
         ),
     )
     return s, ["feedback.png"]
