@@ -46,6 +46,11 @@ EXPECTED = {
     "output.sample_interval": "s",
     "output.psd_window": "s",
     "output.psd_span": "s",
+    "feedback.damping": "1/s",
+    "feedback.max_torque": "N*m",
+    "feedback.bandpass_center": "rad/s",
+    "feedback.bandpass_width": "1/s",
+    "measurement.imprecision": "1/Hz",
 }
 
 

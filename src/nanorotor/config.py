@@ -299,7 +299,9 @@ class FeedbackConfig(_Section):
     max_torque: Torque | None = Field(default=None, gt=0)
     #: the modes (lab axes) the law acts on (default: every confined one the actuator reaches)
     modes: list[Literal["x", "y", "z"]] | None = None
-    #: the band-pass estimator's width Delta (1/s; default omega_k / 10)
+    #: the band-pass estimator's centre omega_c (rad/s; default each mode's omega_k) and width
+    #: Delta (1/s; default omega_k / 10)
+    bandpass_center: AngularFrequency | None = Field(default=None, gt=0)
     bandpass_width: Rate | None = Field(default=None, gt=0)
 
     @property
@@ -311,6 +313,13 @@ class FeedbackConfig(_Section):
     def _linear_law(self) -> FeedbackConfig:
         law = self.law or "parametric"
         loop_keys = ("damping", "control_cost", "actuator", "max_torque", "modes")
+        if self.estimator != "bandpass":
+            given = [k for k in ("bandpass_center", "bandpass_width") if getattr(self, k)]
+            if given:
+                raise ValueError(
+                    f"feedback.{given[0]} belongs to the band-pass estimator: set "
+                    f"feedback.estimator = 'bandpass' (got {self.estimator!r})"
+                )
         if not self.linear:
             given = [k for k in loop_keys if getattr(self, k) is not None]
             if given:
@@ -956,6 +965,7 @@ class Config(_Section):
             actuator=fb.actuator or "torque",
             max_torque=fb.max_torque,
             bandpass_width=fb.bandpass_width,
+            bandpass_center=fb.bandpass_center,
         )
         return system.replace(loop=loop)
 

@@ -79,7 +79,8 @@ class LoopMode:
 class MeasuredLoop:
     """The measured loop of a body (module docstring): ``law`` ("cold-damping" | "lqg"),
     ``estimator`` ("kalman" | "bandpass"), ``modes`` (the confined modes, lab-axis order),
-    ``max_torque`` (N m, per mode), ``bandpass_width`` (1/s; None: omega_k / 10), the frames
+    ``max_torque`` (N m, per mode), ``bandpass_width`` (1/s; None: omega_k / 10) and
+    ``bandpass_center`` (rad/s; None: omega_k, one centre for every mode if given), the frames
     ``r0`` (3x3), ``free_axis`` (-1: none), ``angle_matrix`` M and ``torque_matrix`` D."""
 
     law: str
@@ -91,6 +92,7 @@ class MeasuredLoop:
     free_axis: int
     angle_matrix: tuple[tuple[float, float, float], ...]
     torque_matrix: tuple[tuple[float, float, float], ...]
+    bandpass_center: float | None = None
 
     def design(self, mode: LoopMode, sample_time: float):
         """(estimator, gain L) of ``mode`` at ``sample_time`` (nanorotor.control.linear)."""
@@ -100,7 +102,7 @@ class MeasuredLoop:
         if self.estimator == "kalman":
             est = linear.kalman(model)
         else:
-            est = linear.bandpass(model, width=self.bandpass_width)
+            est = linear.bandpass(model, center=self.bandpass_center, width=self.bandpass_width)
         if not mode.in_loop or self.law == "parametric":
             return est, np.zeros(2)
         if self.law == "cold-damping":
@@ -199,6 +201,7 @@ def measured_loop(
     actuator: str = "torque",
     max_torque: float | None = None,
     bandpass_width: float | None = None,
+    bandpass_center: float | None = None,
 ) -> MeasuredLoop:
     """The :class:`MeasuredLoop` of a general ``system`` (nanorotor.rigid_system.RigidSystem).
 
@@ -317,4 +320,5 @@ def measured_loop(
         int(free[0]) if free.size == 1 else -1,
         tuple(map(tuple, M)),
         tuple(map(tuple, D)),
+        bandpass_center,
     )
