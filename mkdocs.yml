@@ -27,6 +27,7 @@ nav:
       - A sweep and its heat map: gallery/sweep_heatmap.py
       - Spectrum against small-angle theory: gallery/spectrum.py
       - Detector signals: gallery/detection_signals.py
+      - Cooling towards the ground state: gallery/measured_cooling.py
   - Physics: physics.md
   - Reproduction of the paper: reproduction.md
   - The fast integrator: integrator.md
