@@ -123,9 +123,11 @@ def test_steady_occupation_matches_the_linear_theory(body, eta, law):
 
 
 def _true_modes(s, q, pi):
-    """theta and theta' of the modes from the states (the kernel's definition, numpy route):
-    phi of the nearest equilibrium F_e R0 (sine form), mapped to R0, theta = M phi;
-    theta' = M F_e (R Omega)."""
+    """theta and theta' of the modes from the states (the kernel's definition, numpy route) of a
+    body without a free axis (a free axis takes the swing and the flip by the sign of Q_kk in
+    the kernel; not done here): phi of the nearest equilibrium F_e R0 (sine form), mapped to
+    R0, theta = M phi; theta' = M F_e (R Omega)."""
+    assert s.loop.free_axis < 0, "the numpy route here is for bodies without a free axis"
     loop = s.loop
     R = rg.rotation_matrix(q)
     R0 = np.array(loop.r0)
@@ -244,3 +246,27 @@ def test_parametric_feedback_on_a_perfect_record_is_the_ideal_loop():
     quantum = _parametric({"efficiency": 1.0})
     a, b = ideal[:, -1].mean(), quantum[:, -1].mean()
     assert a * (1 - 0.03) < b < 1.1 * a, (a, b)
+
+
+def test_writing_the_record_changes_neither_the_states_nor_the_streams():
+    """loop_out asks the kernel for one more measurement after the run; its draws are undone, so
+    the samples and the returned random streams are those of a run without it (bitwise)."""
+    from nanorotor.integrators.fast_rigid import integrate_rigid_fast
+    from nanorotor.streams import noise_rng_states
+
+    cfg = _config(
+        "dumbbell", 0.1, {"law": "cold-damping", "damping": ["optimal", 3e3, 3e3]}, 1e-4, 1e-4
+    )
+    s = cfg.system()
+    times = cfg.sample_times()
+    q0, pi0 = initial_states(cfg, s, np.arange(5))
+    out = []
+    for loop_out in (None, np.empty((5, times.size, 9))):
+        rng = noise_rng_states(1, np.arange(5))
+        q, pi = integrate_rigid_fast(
+            s.rotor, s.feedback, q0, pi0, times, noise=s.noise, rng_state=rng, loop=s.loop,
+            loop_out=loop_out, temperature=s.temperature,
+        )  # fmt: skip
+        out.append((q, pi, rng))
+    for a, b in zip(out[0], out[1], strict=True):
+        assert np.array_equal(a, b)

@@ -292,9 +292,9 @@ class FeedbackConfig(_Section):
     law: Literal["parametric", "cold-damping", "lqg"] | None = None
     estimator: Literal["none", "kalman", "bandpass"] | None = None
     #: cold damping's gamma_fb (1/s): one value, one per mode x, y, z, or "optimal"
-    damping: Rate | Literal["optimal"] | list[Rate] | None = None
+    damping: Rate | Literal["optimal"] | list[Rate | Literal["optimal"]] | None = None
     #: LQG's control cost rho (dimensionless, > 0), one per mode, or "optimal"
-    control_cost: float | Literal["optimal"] | list[float] | None = None
+    control_cost: float | Literal["optimal"] | list[float | Literal["optimal"]] | None = None
     actuator: Literal["torque", "polarization"] | None = None
     max_torque: Torque | None = Field(default=None, gt=0)
     #: the modes (lab axes) the law acts on (default: every confined one the actuator reaches)

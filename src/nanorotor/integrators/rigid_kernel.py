@@ -535,8 +535,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     torque D T over the step (added to every kick: the kicks are at fixed q, so they add).
     out_loop (N, S, 9) receives per sample the record y, theta_hat and rate_hat of the modes
     (lab x, y, z) measured at the sample's time (the last sample: one more measurement after
-    the run), when its second dimension is S (else it is left alone: pass (N, 0, 9)). The
-    estimator starts from zero: a run continued from its last sample restarts the filter.
+    the run, whose draws are undone: the returned streams do not depend on out_loop), when its
+    second dimension is S (else it is left alone: pass (N, 0, 9)). The estimator starts from
+    zero: a run continued from its last sample restarts the filter.
 
     Lab feedback, as in the symmetric top's kernel (.kernel): p.det_sigma > 0 adds white noise
     of standard deviation det_sigma (1/s) to the measured q q' = c0 . pi once per step (held
@@ -981,6 +982,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                 out_pi[i0 + l, s, 1] = py[l]
                 out_pi[i0 + l, s, 2] = pz[l]
         if ctl is not None and use_ctl and write_loop:  # the last sample's measurement
+            st_run = st.copy()  # its draws leave the returned streams as without loop_out
+            spare_run = spare.copy()
+            has_run = has.copy()
             _loop_block(S, rec, flip, c_r0, c_free, c_ang)
             for k in range(3):
                 if c_kal[k, 9] > 0.0:
@@ -989,6 +993,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
             for l in range(m):
                 for c in range(9):
                     out_loop[i0 + l, nsamp - 1, c] = rec[c, l]
+            st[:, :] = st_run
+            spare[:] = spare_run
+            has[:] = has_run
         for l in range(m):
             for c in range(4):
                 rng[i0 + l, c] = st[l, c]

@@ -332,13 +332,15 @@ _WIDEN = 1.2
 
 def _haar_acceptance(rotor: RigidRotor, kT: float) -> float:
     """The expected acceptance exp(-(U - U_min)/k_B T) of a Haar-uniform orientation, to
-    harmonic order: 4 (equilibria) x prod_k sqrt(2 pi k_B T / K_k) (confined) x 2 pi (a free
-    axis) / (8 pi^2) (the volume of SO(3) in exponential coordinates)."""
+    harmonic order: the wells (4 minima; 2 circles of them about a free axis) x prod_k
+    sqrt(2 pi k_B T / K_k) (confined) x 2 pi (a free axis) / (8 pi^2) (the volume of SO(3) in
+    exponential coordinates)."""
     K = np.linalg.eigvalsh(potential_hessian(rotor))
     conf = K > FREE_AXIS_RATIO**2 * np.max(K)
     widths = np.sqrt(2.0 * math.pi * kT / K[conf])
-    free = 2.0 * math.pi if np.count_nonzero(~conf) == 1 else 1.0
-    return min(1.0, 4.0 * float(np.prod(widths)) * free / (8.0 * math.pi**2))
+    one_free = np.count_nonzero(~conf) == 1
+    wells, free = (2.0, 2.0 * math.pi) if one_free else (4.0, 1.0)
+    return min(1.0, wells * float(np.prod(widths)) * free / (8.0 * math.pi**2))
 
 
 def _exp_rotation(phi: np.ndarray) -> np.ndarray:
