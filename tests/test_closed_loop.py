@@ -270,3 +270,42 @@ def test_writing_the_record_changes_neither_the_states_nor_the_streams():
         out.append((q, pi, rng))
     for a, b in zip(out[0], out[1], strict=True):
         assert np.array_equal(a, b)
+
+
+def _delayed(delay: float, damping: float, temperature: float, duration: float, n: int):
+    cfg = _config("dumbbell", 0.1, {"law": "cold-damping", "damping": damping}, 1e-4, duration)
+    data = cfg.to_toml_dict()
+    data["feedback"]["delay"] = delay
+    data["environment"]["temperature"] = temperature
+    data["run"]["trajectories"] = n
+    return parse_config(data)
+
+
+def test_a_delayed_loop_matches_its_theory_and_a_late_one_anti_damps():
+    """feedback.delay on a linear law: the torque acts d loop samples (steps, dt = 0.3125 us
+    here) after its estimate. At d = 1 the simulated occupation is within 3 SE of the delayed
+    loop's theory (control.linear.delayed_occupation, itself checked against a Monte Carlo of
+    the sampled loop in docs/feedback.md); at d = 3 (a lag of ~2.2 rad at omega) the theory has
+    no steady state and the simulation anti-damps (the occupation grows >20x in 0.1 ms), while
+    the same loop without delay cools -- an off-by-one in the kernel's buffer would break one
+    of the three."""
+    cfg = _delayed(3.2e-7, 1e5, 1e-4, 3e-3, N_TRAJ)
+    theory, dt = _theory(cfg)
+    assert cfg.system().loop.delay_steps(dt) == 1
+    s = cfg.system()
+    th = {m.axis: s.loop.occupation_theory(m, dt) for m in s.loop.modes}
+    cfg = _delayed(3.2e-7, 1e5, _start_temperature(th, cfg), 3e-3, N_TRAJ)
+    s, q, pi, _ = _run(cfg)
+    from nanorotor.modes import occupation
+
+    mean, se = _late_mean(occupation(s.rotor, q, pi))
+    for k, axis in ((1, "y"), (2, "z")):
+        assert abs(mean[k] - th[axis]) < 3.0 * se[k], (axis, mean[k], se[k], th[axis])
+    late = _delayed(9.4e-7, 1e5, 1e-3, 1e-4, 50)
+    assert late.system().loop.delay_steps(dt) == 3
+    with pytest.raises(ValueError, match="unstable"):
+        late.system().loop.occupation_theory(late.system().loop.modes[0], dt)
+    for delay, grows in ((9.4e-7, True), (0.0, False)):
+        s, q, pi, _ = _run(_delayed(delay, 1e5, 1e-3, 1e-4, 50))
+        occ = occupation(s.rotor, q, pi)[..., 1:].mean(axis=(0, 2))
+        assert (occ[-1] > 20 * occ[0]) == grows, (delay, occ[0], occ[-1])

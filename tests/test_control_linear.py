@@ -552,3 +552,44 @@ def test_arrays_are_read_only_and_in_the_one_form():
     np.testing.assert_allclose(bp.k, [0, d])
     s = 1j * wc
     assert abs(d * s / (s * s + d * s + wc * wc) - 1) < 1e-12
+
+
+def test_delayed_occupation_against_a_monte_carlo_of_the_sampled_loop():
+    """delayed_occupation (Eq. F25) by a second route: the delayed sampled loop simulated in
+    numpy (the command buffered d = 3 samples, the estimator's prediction using the applied
+    torque), 2,000 trajectories started thermal at the predicted occupation, the second half of
+    40,000 samples (1.6 ms after 1.6 ms, 1/gamma_fb = 0.4 ms) averaged per trajectory; within
+    3 SE. d = 0 is steady_state's occupation exactly."""
+    w = 2e6
+    m = cl.ModeModel.quantum_limited(
+        frequency=w, moment=1e-31, damping=1e-4, gas_temperature=300.0,
+        backaction_rate=1.7e3, efficiency=0.1, sample_time=2 * math.pi / w / 40,
+    )  # fmt: skip
+    est = cl.kalman(m)
+    L = cl.cold_damping_gain(m, 2.6e3)
+    assert cl.delayed_occupation(m, est, L, 0) == cl.steady_state(m, est, L).occupation
+    d, N, steps = 3, 2000, 40000
+    A, B, Q = m.discrete()
+    R = m.record_variance
+    rng = np.random.default_rng(7)
+    theory = cl.delayed_occupation(m, est, L, d)
+    e_start = (theory + 0.5) * sc.hbar * w  # J, the predicted steady state
+    x = rng.standard_normal((N, 2)) * np.sqrt([e_start / (m.moment * w**2), e_start / m.moment])
+    s = np.zeros((N, 2))
+    buf = np.zeros((d, N))
+    chol = np.linalg.cholesky(Q)
+    acc = np.zeros(N)
+    count = 0
+    for n in range(steps):
+        y = x[:, 0] + math.sqrt(R) * rng.standard_normal(N)
+        e = s @ est.P.T + np.outer(y, est.k)
+        U = buf[n % d].copy()
+        buf[n % d] = -(e @ L)
+        s = s @ est.F.T + np.outer(y, est.G) + np.outer(U, est.Bu)
+        x = x @ A.T + np.outer(U, B) + rng.standard_normal((N, 2)) @ chol.T
+        if n >= steps // 2:
+            acc += 0.5 * m.moment * (x[:, 1] ** 2 + w**2 * x[:, 0] ** 2)
+            count += 1
+    per = acc / count / (sc.hbar * w) - 0.5
+    assert abs(per.mean() - theory) < 3.0 * per.std(ddof=1) / math.sqrt(N)
+    assert theory > cl.steady_state(m, est, L).occupation  # the delay costs cooling

@@ -358,11 +358,11 @@ class FeedbackConfig(_Section):
                 f"feedback.law = {law!r} replaces parametric feedback: remove feedback.signal, "
                 "strength and schedule"
             )
-        if self.delay > 0 or self.detection_noise > 0 or self.detector != "ideal":
+        if self.detection_noise > 0 or self.detector != "ideal":
             raise ValueError(
-                f"feedback.law = {law!r}: delay, detection_noise and detector belong to "
-                "parametric feedback (the measured loop's noise is [measurement]; its delay is "
-                "not implemented yet)"
+                f"feedback.law = {law!r}: detection_noise and detector belong to parametric "
+                "feedback (the measured loop's noise is [measurement]; the pbs45/split "
+                "detectors as its sensor are not implemented yet)"
             )
         return self
 
@@ -939,7 +939,7 @@ class Config(_Section):
                 tuple((e.time, e.strength) for e in fb.schedule),
                 fb.max_modulation,
                 fb.detection_noise,
-                fb.delay,
+                0.0 if fb.linear else fb.delay,  # a linear law's delay is the loop's
                 fb.clip_modulation,
                 fb.detector,
                 None if form is None else tuple(float(c) for c in form),
@@ -966,6 +966,7 @@ class Config(_Section):
             max_torque=fb.max_torque,
             bandpass_width=fb.bandpass_width,
             bandpass_center=fb.bandpass_center,
+            delay=fb.delay if fb.linear else 0.0,
         )
         return system.replace(loop=loop)
 

@@ -292,7 +292,7 @@ def measured_modes(system: RigidSystem, sample_time: float) -> list[Mode]:
         theory = None
         if lm.in_loop or lm.damping > 0:
             try:
-                theory = linear.steady_state(model, *loop.design(lm, sample_time)).occupation
+                theory = loop.occupation_theory(lm, sample_time)
             except ValueError:  # no stationary state at this gain
                 theory = None
         filled.append(

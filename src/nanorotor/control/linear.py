@@ -693,3 +693,65 @@ def cold_damping_high_q(mode: ModeModel, damping: float) -> float:
     g = _check("damping", damping, zero=True)
     heat = mode.heating_rate + g**2 / (16.0 * mode.measurement_rate)
     return heat / (mode.damping + g) - 0.5
+
+
+# --------------------------------------------------------------------------------------------
+# a delayed loop
+# --------------------------------------------------------------------------------------------
+
+
+def delayed_occupation(
+    mode: ModeModel, estimator: Estimator, gain: np.ndarray, delay_steps: int
+) -> float:
+    """The steady occupation (phonons, Eq. F18) of the loop whose torque acts ``delay_steps``
+    samples after the estimate that commands it (Eq. F25, docs/feedback.md): the command
+    C_n = -L est_n enters a buffer b = (C_(n-1), ..., C_(n-d)) and the applied torque is
+    U_n = C_(n-d), which the estimator's prediction uses (s' = F s + G y + Bu U). With
+    z = (x, s, b):
+
+        x' = A_d x + B_d b_d + w,   s' = G C x + F s + Bu b_d + G v,
+        b_1' = -(L k) C x - L P s - (L k) v,   b_j' = b_(j-1) (j >= 2),
+
+    and Z = A_cl Z A_cl^T + Q_cl. ``delay_steps`` = 0 is :func:`steady_state`'s occupation.
+    Raises ValueError if the delayed loop is unstable."""
+    d = int(delay_steps)
+    if d < 0:
+        raise ValueError(f"delay_steps must be >= 0, got {delay_steps!r}")
+    L = np.asarray(gain, dtype=float)
+    if d == 0:
+        return steady_state(mode, estimator, L).occupation
+    A_d, B_d, Q_d = mode.discrete()
+    P, k, F, G, Bu = estimator.P, estimator.k, estimator.F, estimator.G, estimator.Bu
+    lk = float(L @ k)
+    n = 4 + d
+    A = np.zeros((n, n))
+    A[:2, :2] = A_d
+    A[:2, 3 + d] = B_d
+    A[2:4, :2] = np.outer(G, _C)
+    A[2:4, 2:4] = F
+    A[2:4, 3 + d] = Bu
+    A[4, :2] = -lk * _C
+    A[4, 2:4] = -(L @ P)
+    for j in range(1, d):
+        A[4 + j, 3 + j] = 1.0
+    bv = np.zeros(n)
+    bv[2:4] = G
+    bv[4] = -lk
+    Q = np.zeros((n, n))
+    Q[:2, :2] = Q_d
+    Q += mode.record_variance * np.outer(bv, bv)
+    rho = float(np.max(np.abs(np.linalg.eigvals(A))))
+    if not rho < 1.0:
+        raise ValueError(
+            f"the delayed loop is unstable at these gains: spectral radius {rho:.9g} >= 1 "
+            f"(gain {L.tolist()}, delay {d} samples)"
+        )
+    # zero-point units for the conditioning: x by theta_zpf, s and b by their own scales
+    X = mode._x_scale()
+    S = _state_scale(mode, estimator)[2:]
+    Tq = mode._torque_scale()
+    D = np.concatenate([X, S, np.full(d, Tq)])
+    Z = _lyapunov(A * D[None, :] / D[:, None], Q / np.outer(D, D)) * np.outer(D, D)
+    J, w = mode.moment, mode.frequency
+    energy = 0.5 * J * (Z[1, 1] + w**2 * Z[0, 0])
+    return float(energy / (sc.hbar * w) - 0.5)

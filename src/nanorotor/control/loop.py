@@ -93,6 +93,26 @@ class MeasuredLoop:
     angle_matrix: tuple[tuple[float, float, float], ...]
     torque_matrix: tuple[tuple[float, float, float], ...]
     bandpass_center: float | None = None
+    #: the torque acts this long (s) after the estimate that commands it (whole loop samples)
+    delay: float = 0.0
+
+    def delay_steps(self, sample_time: float) -> int:
+        """The delay in loop samples: round(delay / dt), at least 1 for a delay > 0."""
+        if self.delay <= 0:
+            return 0
+        return max(1, int(round(self.delay / sample_time)))
+
+    def occupation_theory(self, mode: LoopMode, sample_time: float) -> float:
+        """The linear theory's steady occupation of ``mode`` under this loop at
+        ``sample_time`` (nanorotor.control.linear: steady_state, or delayed_occupation)."""
+        from . import linear
+
+        est, gain = self.design(mode, sample_time)
+        d = self.delay_steps(sample_time)
+        model = mode.model(sample_time)
+        if d == 0:
+            return linear.steady_state(model, est, gain).occupation
+        return linear.delayed_occupation(model, est, gain, d)
 
     def design(self, mode: LoopMode, sample_time: float):
         """(estimator, gain L) of ``mode`` at ``sample_time`` (nanorotor.control.linear)."""
@@ -166,6 +186,7 @@ class MeasuredLoop:
             "ctl_parametric": self.law == "parametric",
             "ctl_signal": self._signal_form(rotor, feedback),
             "ctl_omega": omega,
+            "ctl_delay": self.delay_steps(sample_time),
         }
 
     def _signal_form(self, rotor, feedback) -> np.ndarray:
@@ -202,6 +223,7 @@ def measured_loop(
     max_torque: float | None = None,
     bandpass_width: float | None = None,
     bandpass_center: float | None = None,
+    delay: float = 0.0,
 ) -> MeasuredLoop:
     """The :class:`MeasuredLoop` of a general ``system`` (nanorotor.rigid_system.RigidSystem).
 
@@ -221,6 +243,18 @@ def measured_loop(
         raise ValueError(
             f"feedback.law = {law!r} needs feedback.estimator = "
             f"{' or '.join(map(repr, ESTIMATORS))} (got {estimator!r})"
+        )
+    if delay and not (math.isfinite(delay) and delay >= 0):
+        raise ValueError(f"feedback.delay must be >= 0 (s), got {delay!r}")
+    if delay and law == "parametric":
+        raise ValueError(
+            "feedback.delay with parametric feedback on the record is not implemented; the "
+            "linear laws (cold-damping, lqg) take it"
+        )
+    if delay and (gain is None or (not isinstance(gain, int | float) and None in tuple(gain))):
+        raise ValueError(
+            "feedback.delay: the optimal gains are those of the undelayed loop (a delayed loop "
+            "can be unstable at them); give feedback.damping or control_cost as numbers"
         )
     if law == "parametric":
         if estimator != "kalman":
@@ -321,4 +355,5 @@ def measured_loop(
         tuple(map(tuple, M)),
         tuple(map(tuple, D)),
         bandpass_center,
+        float(delay),
     )

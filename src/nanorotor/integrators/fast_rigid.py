@@ -403,6 +403,7 @@ _NO_LOOP = {
     "ctl_parametric": False,
     "ctl_signal": np.zeros(9),
     "ctl_omega": np.zeros(3),
+    "ctl_delay": 0,
 }
 
 

@@ -11,8 +11,9 @@ docs/feedback.md). Once per step, at its start t_n, each lane
    (M = diag|V_k| V^-1: theta_k is the rotation about lab axis k for a body whose modes are the
    lab axes, the mode coordinate scaled to an angle otherwise);
 2. records y_k = theta_k + v_k (v_k: the imprecision, standard deviation ``sigma_k`` per sample);
-3. runs the mode's linear estimator and law (:func:`loop_mode`, the one form of
-   nanorotor.control.linear: est = P s + k y, T = clip(-L est), s <- F s + G y + Bu T); a
+3. runs the mode's linear estimator and law (:func:`loop_estimate`, :func:`loop_update`: the
+   one form of nanorotor.control.linear, est = P s + k y, T = clip(-L est), s <- F s + G y +
+   Bu U with U the applied torque: T, or with a delay of d samples the T of d samples before); a
    Kalman filter's coefficients follow its Riccati recursion (:func:`riccati_step`) from the
    prior of the initial states, so that it converges from a hot start as a lab's filter does;
 4. holds the lab torque tau = F_e D T (D's column k: the torque direction of mode k about the
@@ -25,7 +26,7 @@ from numba import njit
 
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 
-__all__ = ["COEFFICIENTS", "KALMAN", "loop_mode", "mode_angles", "riccati_step"]
+__all__ = ["COEFFICIENTS", "KALMAN", "loop_estimate", "loop_update", "mode_angles", "riccati_step"]
 
 #: the columns of a mode's coefficient row: P (2x2, row-major), k, F (2x2), G, Bu, L
 COEFFICIENTS = 16
@@ -97,17 +98,24 @@ def mode_angles(u0, u1, u2, v0, v1, v2, r0, r1, r2, e, free, M):
 
 
 @njit(cache=True, inline="always")
-def loop_mode(y, s0, s1, c, tmax):
-    """One sample of a mode's estimator and law: (theta_hat, rate_hat, T, s0', s1') from the
-    record y (rad), the estimator state (s0, s1) and the coefficient row ``c``
-    (:data:`COEFFICIENTS`: P, k, F, G, Bu, L); the torque T (N m) is clipped to +-tmax."""
+def loop_estimate(y, s0, s1, c, tmax):
+    """One sample of a mode's estimator and law: (theta_hat, rate_hat, T) from the record y
+    (rad), the estimator state (s0, s1) and the coefficient row ``c`` (:data:`COEFFICIENTS`: P,
+    k, F, G, Bu, L); the commanded torque T = -L est (N m) is clipped to +-tmax."""
     e0 = c[0] * s0 + c[1] * s1 + c[4] * y
     e1 = c[2] * s0 + c[3] * s1 + c[5] * y
     T = -(c[14] * e0 + c[15] * e1)
     T = min(max(T, -tmax), tmax)
-    n0 = c[6] * s0 + c[7] * s1 + c[10] * y + c[12] * T
-    n1 = c[8] * s0 + c[9] * s1 + c[11] * y + c[13] * T
-    return e0, e1, T, n0, n1
+    return e0, e1, T
+
+
+@njit(cache=True, inline="always")
+def loop_update(y, s0, s1, c, U):
+    """The estimator's next state s' = F s + G y + Bu U, U the torque applied over this sample
+    (the command, or with a delay the command of d samples before)."""
+    n0 = c[6] * s0 + c[7] * s1 + c[10] * y + c[12] * U
+    n1 = c[8] * s0 + c[9] * s1 + c[11] * y + c[13] * U
+    return n0, n1
 
 
 #: the columns of a mode's Kalman row: A_d (2x2, row-major), B_d, Q_d (q00, q01, q11), R, and

@@ -34,7 +34,7 @@ from numba import njit, prange
 from ..feedback.rigid_detector import detector_rate_vector
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 from .history import delayed_weights, history_rows
-from .loop_step import loop_mode, mode_angles, riccati_step
+from .loop_step import loop_estimate, loop_update, mode_angles, riccati_step
 from .rigid_exact import free_rotation, free_rotation_block
 from .rigid_flows import (
     SERIES_P2,
@@ -106,6 +106,7 @@ class RigidKernelParameters(NamedTuple):
     ctl_parametric: bool  #: the modulation's q q' is the estimate's, theta_hat^T H rate_hat
     ctl_signal: np.ndarray  #: (9,) H row-major (parametric feedback on the record)
     ctl_omega: np.ndarray  #: (3,) the measured modes' frequencies (rad/s; 0: not measured)
+    ctl_delay: int  #: the torque acts this many loop samples (steps) after its estimate
 
 
 # --------------------------------------------------------------------------------------------
@@ -438,9 +439,10 @@ def _loop_block(S, rec, flip, c_r0, c_free, c_ang):
 
 
 @njit(cache=True, fastmath=_FMV)
-def _loop_laws(st, spare, has, es, tl, rec, flip, c_cf, c_sig, c_tmax, c_tq):
+def _loop_laws(st, spare, has, es, tl, rec, flip, c_cf, c_sig, c_tmax, c_tq, tbuf, pos, dly):
     """The record y = theta + imprecision, each mode's estimator and law, and the lab torque
-    tl = F_e D T of every lane (rec: y, theta_hat, rate_hat)."""
+    tl = F_e D U of every lane (rec: y, theta_hat, rate_hat); U = T, or with a delay of dly
+    samples the T commanded dly samples before (the ring buffer tbuf, row pos)."""
     W = es.shape[1]
     for k in range(3):
         sig = c_sig[k]
@@ -454,13 +456,19 @@ def _loop_laws(st, spare, has, es, tl, rec, flip, c_cf, c_sig, c_tmax, c_tq):
         c = c_cf[k]
         for l in range(W):
             y = rec[k, l] + sig * normal(st, spare, has, l)
-            e0, e1, T, n0, n1 = loop_mode(y, es[2 * k, l], es[2 * k + 1, l], c, c_tmax)
+            s0, s1 = es[2 * k, l], es[2 * k + 1, l]
+            e0, e1, T = loop_estimate(y, s0, s1, c, c_tmax)
+            U = T
+            if dly > 0:
+                U = tbuf[pos, k, l]
+                tbuf[pos, k, l] = T
+            n0, n1 = loop_update(y, s0, s1, c, U)
             es[2 * k, l] = n0
             es[2 * k + 1, l] = n1
             rec[k, l] = y
             rec[3 + k, l] = e0
             rec[6 + k, l] = e1
-            tl[k, l] = T  # the mode torques first, carried to the lab below
+            tl[k, l] = U  # the mode torques first, carried to the lab below
     for l in range(W):
         T0, T1, T2 = tl[0, l], tl[1, l], tl[2, l]
         tl[0, l] = flip[0, l] * (c_tq[0] * T0 + c_tq[1] * T1 + c_tq[2] * T2)
@@ -615,6 +623,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     c_par = p.ctl_parametric
     c_H = p.ctl_signal
     c_w = p.ctl_omega
+    c_dly = p.ctl_delay
     write_loop = out_loop.shape[1] == p.n_samples
     N = q0.shape[0]
     W = _LANES
@@ -674,6 +683,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
         rec = np.zeros((9, W))  # record, theta_hat, rate_hat of the last measurement
         flip = np.ones((3, W))  # the nearest equilibrium's flip F_e = diag(flip)
         qqe = np.zeros(W)  # the estimate's q q' (parametric feedback on the record)
+        tbuf = np.zeros((max(c_dly, 1), 3, W))  # the commanded torques of the delay
         cfb = c_cf.copy()  # the block's coefficients (a Kalman mode's follow its Riccati)
         ric = c_kal[:, 10:13].copy()  # the Kalman modes' predicted covariances
         for l in range(W):
@@ -734,7 +744,10 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                     for k in range(3):
                         if c_kal[k, 9] > 0.0:
                             riccati_step(cfb[k], ric[k], c_kal[k])
-                    _loop_laws(st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq)
+                    _loop_laws(
+                        st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq, tbuf,
+                        step % max(c_dly, 1), c_dly,
+                    )  # fmt: skip
                     if c_par:
                         _loop_signal(rec, c_H, qqe)
                         _loop_modulated_prediction(
@@ -989,7 +1002,10 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
             for k in range(3):
                 if c_kal[k, 9] > 0.0:
                     riccati_step(cfb[k], ric[k], c_kal[k])
-            _loop_laws(st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq)
+            _loop_laws(
+                st, spare, has, es, tl, rec, flip, cfb, c_sig, c_tmax, c_tq, tbuf,
+                step % max(c_dly, 1), c_dly,
+            )  # fmt: skip
             for l in range(m):
                 for c in range(9):
                     out_loop[i0 + l, nsamp - 1, c] = rec[c, l]
