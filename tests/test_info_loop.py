@@ -250,6 +250,18 @@ LOOP_BAD = {
         _raw(DUMBBELL, output={"variables": ["energy", "record"]}),
         ["output.variables", "record", "[measurement]"],
     ),
+    "detector-with-imprecision": (
+        _cfg(DUMBBELL, {**COLD, "detector": "pbs45"}, {"imprecision": 1e-20}),
+        ["measurement.imprecision", "pbs45", "shot noise", "measurement.efficiency"],
+    ),
+    "detector-mode-it-does-not-see": (
+        _cfg(DUMBBELL, {**COLD, "detector": "pbs45", "modes": ["y"]}),
+        ["feedback.modes", "pbs45", "lab y", "lab z"],
+    ),
+    "detection-noise-with-linear-law": (
+        _cfg(DUMBBELL, {**COLD, "detection_noise": 1e-12}),
+        ["detection_noise", "cold-damping", "[measurement]"],
+    ),
     "estimate-without-measurement": (
         _raw(DUMBBELL, output={"variables": ["estimate"]}),
         ["output.variables", "estimate", "[measurement]"],

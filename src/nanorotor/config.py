@@ -358,11 +358,11 @@ class FeedbackConfig(_Section):
                 f"feedback.law = {law!r} replaces parametric feedback: remove feedback.signal, "
                 "strength and schedule"
             )
-        if self.detection_noise > 0 or self.detector != "ideal":
+        if self.detection_noise > 0:
             raise ValueError(
-                f"feedback.law = {law!r}: detection_noise and detector belong to parametric "
-                "feedback (the measured loop's noise is [measurement]; the pbs45/split "
-                "detectors as its sensor are not implemented yet)"
+                f"feedback.law = {law!r}: detection_noise belongs to parametric feedback on an "
+                "ideal signal (the measured loop's noise is [measurement]: the imprecision, or "
+                "a detector's shot noise at measurement.efficiency)"
             )
         return self
 
@@ -799,10 +799,14 @@ class Config(_Section):
                     "[measurement] with parametric feedback needs feedback.signal and "
                     "strength (or a schedule), or a linear feedback.law"
                 )
-            if fb.delay > 0 or fb.detection_noise > 0 or fb.detector != "ideal":
+            if fb.detection_noise > 0:
                 raise ValueError(
-                    "[measurement]: the record's imprecision replaces feedback.detection_noise; "
-                    "feedback.delay and feedback.detector are not implemented on the record yet"
+                    "[measurement]: the record's imprecision replaces feedback.detection_noise"
+                )
+            if fb.delay > 0:
+                raise ValueError(
+                    "[measurement]: feedback.delay with parametric feedback on the record is not "
+                    "implemented (the linear laws, cold-damping and lqg, take it)"
                 )
         wanted = {"record", "estimate", "estimate_rate"} & set(self.output.variables)
         if wanted and self.measurement is None:
@@ -926,10 +930,12 @@ class Config(_Section):
             trap = symmetric_top_trap(particle, trap)
             particle = RigidParticle.from_symmetric_top(particle, self.particle.shape)
         form = None
-        if fb.detector != "ideal":
+        # with a [measurement] the detector is the measured loop's sensor, not the modulation's
+        detector = fb.detector if self.measurement is None else "ideal"
+        if detector != "ideal":
             from .feedback.rigid_detector import rigid_detector_form
 
-            form = rigid_detector_form(fb.detector, particle=particle, trap=trap)
+            form = rigid_detector_form(detector, particle=particle, trap=trap)
         system = RigidSystem(
             particle,
             trap,
@@ -941,7 +947,7 @@ class Config(_Section):
                 fb.detection_noise,
                 0.0 if fb.linear else fb.delay,  # a linear law's delay is the loop's
                 fb.clip_modulation,
-                fb.detector,
+                detector,
                 None if form is None else tuple(float(c) for c in form),
             ),
             env.temperature,
@@ -967,6 +973,7 @@ class Config(_Section):
             bandpass_width=fb.bandpass_width,
             bandpass_center=fb.bandpass_center,
             delay=fb.delay if fb.linear else 0.0,
+            sensor=fb.detector,
         )
         return system.replace(loop=loop)
 

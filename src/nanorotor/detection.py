@@ -79,6 +79,7 @@ __all__ = [
     "axial_offset_dipole_force",
     "signal_calibration",
     "dipole_from_signals",
+    "shot_noise_imprecision",
 ]
 
 Z0 = sc.mu_0 * sc.c  # impedance of free space (ohm)
@@ -671,3 +672,28 @@ def detector_signal(n: np.ndarray, form: tuple[float, ...]) -> np.ndarray:
     from .feedback.signals import DetectorSignal
 
     return DetectorSignal("detector", form).q(n)
+
+
+def shot_noise_imprecision(
+    power: float, slope: float, efficiency: float, wavelength: float
+) -> float:
+    """The imprecision S_imp (rad^2/Hz, two-sided) of an angle read from a balanced detector by
+    its photon shot noise: S_imp = hbar omega_L P / (eta slope^2) (docs/feedback.md, Eq. F26).
+
+    ``power`` P (W): the total power on the detector's two ports; ``slope`` (W/rad): the
+    difference signal's response dP/dtheta to the angle; ``efficiency`` eta (0 < eta <= 1):
+    the fraction of the light's photons detected; ``wavelength`` (m) of the light.
+
+    Each port counts photons at the rate eta P_i/(hbar omega_L), independently and Poisson, so
+    the power estimate (hbar omega_L/eta) x (count rate) of each has the white two-sided PSD
+    hbar omega_L P_i/eta, and their difference hbar omega_L (P_+ + P_-)/eta; divided by the
+    slope squared it is the angle's.
+    """
+    if not (math.isfinite(efficiency) and 0 < efficiency <= 1):
+        raise ValueError(f"efficiency must be in (0, 1], got {efficiency!r}")
+    if not (power > 0 and math.isfinite(power)):
+        raise ValueError(f"power must be > 0 (W), got {power!r}")
+    if not (slope != 0 and math.isfinite(slope)):
+        raise ValueError(f"slope must be finite and nonzero (W/rad), got {slope!r}")
+    omega_l = 2.0 * math.pi * sc.c / wavelength
+    return sc.hbar * omega_l * power / (efficiency * slope**2)

@@ -274,7 +274,9 @@ def measured_modes(system: RigidSystem, sample_time: float) -> list[Mode]:
     configured law and estimator, Eqs. F16-F18, at the sample instants; for a mode the law
     does not act on, the estimator's loop at zero gain, i.e. the gas equilibrium heated by
     the backaction, when the gas damps it, else None: it heats without bound) and
-    ``occupation_minimum`` (control.linear.occupation_minimum). Without a loop the fields are
+    ``occupation_minimum`` (control.linear.occupation_minimum); for a mode the sensor does not
+    record (a detector sees one mode), measurement_rate 0 and occupation_minimum that zero-gain
+    occupation. Without a loop the fields are
     None. Imports scipy (the linear theory) only with a loop."""
     from dataclasses import replace
 
@@ -295,12 +297,16 @@ def measured_modes(system: RigidSystem, sample_time: float) -> list[Mode]:
                 theory = loop.occupation_theory(lm, sample_time)
             except ValueError:  # no stationary state at this gain
                 theory = None
+        if lm.measured:
+            rate, best = float(model.measurement_rate), float(linear.occupation_minimum(model))
+        else:  # the sensor (a detector) does not record it: nothing to gain by a gain
+            rate, best = 0.0, theory
         filled.append(
             replace(
                 mode,
-                measurement_rate=float(model.measurement_rate),
+                measurement_rate=rate,
                 occupation_theory=None if theory is None else float(theory),
-                occupation_minimum=float(linear.occupation_minimum(model)),
+                occupation_minimum=None if best is None else float(best),
             )
         )
     return filled

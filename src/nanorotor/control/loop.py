@@ -28,6 +28,8 @@ __all__ = [
     "ACTUATORS",
     "ESTIMATORS",
     "LAWS",
+    "SENSORS",
+    "detector_sensor",
     "LoopMode",
     "MeasuredLoop",
     "measured_loop",
@@ -38,6 +40,8 @@ __all__ = [
 LAWS = ("cold-damping", "lqg", "parametric")
 #: the estimators of a measured loop (``feedback.estimator``)
 ESTIMATORS = ("kalman", "bandpass")
+#: what records the angles (``feedback.detector``): each mode's angle, or a detector's signal
+SENSORS = ("ideal", "pbs45", "split")
 #: the actuators: an ideal torque about each mode axis, or the trap polarisation's angle in the
 #: transverse plane (the mode about the beam axis z only)
 ACTUATORS = ("torque", "polarization")
@@ -60,9 +64,13 @@ class LoopMode:
     imprecision: float
     in_loop: bool
     gain: float | None
+    #: the sensor records this mode (False: a detector that does not see it; no record)
+    measured: bool = True
 
     def model(self, sample_time: float):
-        """The mode's :class:`nanorotor.control.linear.ModeModel` at ``sample_time`` (s)."""
+        """The mode's :class:`nanorotor.control.linear.ModeModel` at ``sample_time`` (s); for a
+        mode without a record, with a placeholder imprecision (1 rad^2/Hz) that nothing uses
+        (no estimate acts on it)."""
         from .linear import ModeModel
 
         return ModeModel(
@@ -70,7 +78,7 @@ class LoopMode:
             self.moment,
             self.damping,
             self.diffusion,
-            self.imprecision,
+            self.imprecision if self.measured else 1.0,
             sample_time,
         )
 
@@ -95,6 +103,12 @@ class MeasuredLoop:
     bandpass_center: float | None = None
     #: the torque acts this long (s) after the estimate that commands it (whole loop samples)
     delay: float = 0.0
+    #: what records the angles: "ideal" (each mode's angle) or a detector ("pbs45", "split")
+    sensor: str = "ideal"
+    #: the detector's calibrated form (.feedback.rigid_detector.rigid_detector_form; None: ideal)
+    sensor_form: tuple[float, ...] | None = None
+    #: per mode x, y, z: 1/c_k for the mode the detector reads (y_k = f_k q / c_k), else 0
+    sensor_gain: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def delay_steps(self, sample_time: float) -> int:
         """The delay in loop samples: round(delay / dt), at least 1 for a delay > 0."""
@@ -110,7 +124,7 @@ class MeasuredLoop:
         est, gain = self.design(mode, sample_time)
         d = self.delay_steps(sample_time)
         model = mode.model(sample_time)
-        if d == 0:
+        if d == 0 or not mode.in_loop:
             return linear.steady_state(model, est, gain).occupation
         return linear.delayed_occupation(model, est, gain, d)
 
@@ -119,6 +133,10 @@ class MeasuredLoop:
         from . import linear
 
         model = mode.model(sample_time)
+        if not mode.measured:
+            # no record and no torque: the open loop, whatever the estimator (a band-pass,
+            # which needs no Riccati solution, stands for it at zero gain)
+            return linear.bandpass(model), np.zeros(2)
         if self.estimator == "kalman":
             est = linear.kalman(model)
         else:
@@ -144,6 +162,7 @@ class MeasuredLoop:
         k_B T/J, the initial states' spread. Parametric feedback on the record needs the
         ``rotor`` and its ``feedback`` (signal): q q' = theta_hat^T H rate_hat with
         H = M^-T (sum_t g_t g_t^T) M^-1, g_t the signal's gradients at R0 (Eq. R12)."""
+        from ..feedback.rigid_detector import FORM_SIZE
         from ..integrators.loop_step import COEFFICIENTS, KALMAN
 
         coef = np.zeros((3, COEFFICIENTS))
@@ -151,6 +170,8 @@ class MeasuredLoop:
         sigma = np.zeros(3)
         omega = np.zeros(3)
         for mode in self.modes:
+            if not mode.measured:  # no record: the kernel's row stays off (sigma 0)
+                continue
             k = "xyz".index(mode.axis)
             est, gain = self.design(mode, sample_time)
             coef[k] = np.concatenate(
@@ -187,6 +208,11 @@ class MeasuredLoop:
             "ctl_signal": self._signal_form(rotor, feedback),
             "ctl_omega": omega,
             "ctl_delay": self.delay_steps(sample_time),
+            "ctl_sensor": np.ascontiguousarray(
+                self.sensor_form if self.sensor_form is not None else np.zeros(FORM_SIZE),
+                dtype=np.float64,
+            ),
+            "ctl_sensor_gain": np.asarray(self.sensor_gain, dtype=np.float64),
         }
 
     def _signal_form(self, rotor, feedback) -> np.ndarray:
@@ -224,6 +250,7 @@ def measured_loop(
     bandpass_width: float | None = None,
     bandpass_center: float | None = None,
     delay: float = 0.0,
+    sensor: str = "ideal",
 ) -> MeasuredLoop:
     """The :class:`MeasuredLoop` of a general ``system`` (nanorotor.rigid_system.RigidSystem).
 
@@ -231,11 +258,15 @@ def measured_loop(
     S_imp S_ba = hbar^2/(4 eta), S_ba = 2 D_ba (docs/feedback.md); ``imprecision`` (rad^2/Hz,
     two-sided; one value or one per mode x, y, z) gives it instead. ``gain``: the law's damping
     gamma_fb (1/s) or control cost rho, one or one per mode, None: the optimum. ``modes``: the
-    lab axes the law acts on (default: every confined mode the actuator reaches). ValueError
-    naming the key for what cannot be."""
+    lab axes the law acts on (default: every confined mode the actuator reaches and the sensor
+    records). ``sensor``: "ideal" (each confined mode's angle is recorded) or a detector,
+    "pbs45" or "split" (``feedback.detector``): its calibrated signal records the one mode it
+    sees, with the imprecision of its photon shot noise at ``efficiency``
+    (:func:`detector_sensor`). ValueError naming the key for what cannot be."""
     from ..models import rigid as rg
     from ..modes import AXES, confined, mode_basis
     from ..modes import confined_modes as system_modes
+    from . import linear
 
     if law not in LAWS:
         raise ValueError(f"feedback.law must be one of {', '.join(LAWS)}; got {law!r}")
@@ -272,6 +303,14 @@ def measured_loop(
         raise ValueError(
             f"feedback.actuator must be one of {', '.join(ACTUATORS)}; got {actuator!r}"
         )
+    if sensor not in SENSORS:
+        raise ValueError(f"feedback.detector must be one of {', '.join(SENSORS)}; got {sensor!r}")
+    if sensor != "ideal" and imprecision is not None:
+        raise ValueError(
+            f"measurement.imprecision: with feedback.detector = {sensor!r} the detector's photon "
+            "shot noise sets the imprecision; give measurement.efficiency (its detection "
+            "efficiency) instead"
+        )
     if (efficiency is None) == (imprecision is None):
         raise ValueError("[measurement] takes efficiency or imprecision (one of the two)")
     if efficiency is not None and not (math.isfinite(efficiency) and 0 < efficiency <= 1):
@@ -285,10 +324,18 @@ def measured_loop(
             "[measurement]: this body has more than one free axis at equilibrium; only its "
             "confined librations can be measured"
         )
+    R0 = rg.equilibrium_rotations(rotor)[0]
+    norms = np.linalg.norm(V, axis=0)
+    M = np.diag(norms) @ np.linalg.inv(V)
     reach = {"torque": AXES, "polarization": ("z",)}[actuator]
     confined_axes = tuple(AXES[k] for k in np.flatnonzero(ok))
+    form, inv_c, detector_imp = None, (0.0, 0.0, 0.0), None
+    recorded = confined_axes
+    if sensor != "ideal":
+        form, inv_c, detector_imp = detector_sensor(system, sensor, efficiency, R0, M, ok)
+        recorded = tuple(AXES[k] for k in range(3) if inv_c[k] != 0.0)
     if modes is None:
-        modes = tuple(a for a in confined_axes if a in reach)
+        modes = tuple(a for a in recorded if a in reach)
     for a in modes:
         if a not in AXES:
             raise ValueError(f"feedback.modes names lab axes x, y, z; got {a!r}")
@@ -303,6 +350,12 @@ def measured_loop(
                 f"transverse plane: it exerts a torque about the beam axis z only, not about "
                 f"lab {a}; use actuator = 'torque' or feedback.modes = ['z']"
             )
+        if a not in recorded:
+            raise ValueError(
+                f"feedback.modes: the {sensor} detector does not see the rotation about lab {a} "
+                f"(it records the mode about lab {recorded[0]} only); drop {a!r} from "
+                "feedback.modes or use feedback.detector = 'ideal'"
+            )
     imp = _per_mode(imprecision, "measurement.imprecision")
     gains = _per_mode(gain, "feedback.damping" if law == "cold-damping" else "control_cost")
     out = []
@@ -311,8 +364,11 @@ def measured_loop(
         w_k, J_k = mode.frequency, mode.moment
         d_th = mode.thermal_rate * sc.hbar * w_k * J_k
         d_ba = mode.backaction_rate * sc.hbar * w_k * J_k
-        if imprecision is None:
-            s_imp = sc.hbar**2 / (4.0 * efficiency * 2.0 * d_ba)
+        measured = mode.axis in recorded
+        if detector_imp is not None:
+            s_imp = detector_imp if measured else math.inf
+        elif imprecision is None:
+            s_imp = linear.imprecision_at_efficiency(d_ba, efficiency)
         else:
             s_imp = float(imp[k])
             if not (math.isfinite(s_imp) and s_imp > 0):
@@ -334,11 +390,9 @@ def measured_loop(
                 s_imp,
                 mode.axis in modes,
                 None if g is None else float(g),
+                measured,
             )  # fmt: skip
         )
-    R0 = rg.equilibrium_rotations(rotor)[0]
-    norms = np.linalg.norm(V, axis=0)
-    M = np.diag(norms) @ np.linalg.inv(V)
     J_lab = R0 @ np.diag(rotor.inertia) @ R0.T
     D = (J_lab @ V) * norms[None, :]
     tmax = math.inf if max_torque is None else float(max_torque)
@@ -356,4 +410,61 @@ def measured_loop(
         tuple(map(tuple, D)),
         bandpass_center,
         float(delay),
+        sensor,
+        None if form is None else tuple(float(c) for c in form),
+        inv_c,
     )
+
+
+#: probe angle (rad) of the detector's small-angle sensitivities (symmetric differences: the
+#: quadratic term cancels, the cubic one is ~1e-12 relative)
+_PROBE = 1e-6
+#: the largest sensitivity to another confined mode, relative to the recorded one's, that a
+#: per-mode loop on one detector accepts
+CROSS_SENSITIVITY = 1e-2
+
+
+def detector_sensor(system, sensor: str, efficiency: float, R0, M, confined_mask):
+    """(form, 1/c, S_imp) of a detector as the loop's sensor (docs/feedback.md, Eq. F26).
+
+    ``form``: the calibrated detector signal q(R) (.feedback.rigid_detector); c_k = dq/dtheta_k
+    its small-angle sensitivity to mode k (theta = M phi, phi the lab rotation from R0;
+    symmetric differences), so that the record y_k = f_k q / c_k of the one mode it sees (f_k
+    the nearest equilibrium's flip, for the lab tensor and so q depend only on phi) is
+    theta_k + O(theta^2); ``1/c`` is that per mode (0: not recorded); S_imp the imprecision of
+    its photon shot noise, hbar omega_L P_det / (eta (dP/dtheta_k)^2) with P_det the power on
+    its two ports (``detection.shot_noise_imprecision``, ``rigid_detector.detected_power``).
+    ValueError if it sees no confined mode, or a second one above :data:`CROSS_SENSITIVITY`."""
+    from scipy.spatial.transform import Rotation
+
+    from ..detection import shot_noise_imprecision
+    from ..feedback.rigid_detector import detected_power, rigid_detector_form
+    from ..feedback.rigid_detector import rigid_detector_signal as signal
+    from ..modes import AXES
+
+    particle, trap = system.particle, system.trap
+    form = rigid_detector_form(sensor, particle=particle, trap=trap)
+    Mi = np.linalg.inv(M)
+    c = np.zeros(3)
+    for k in range(3):
+        step = _PROBE * Mi[:, k]
+        Rp = Rotation.from_rotvec(step).as_matrix() @ R0
+        Rm = Rotation.from_rotvec(-step).as_matrix() @ R0
+        c[k] = float(signal(Rp, form)[0] - signal(Rm, form)[0]) / (2.0 * _PROBE)
+    c = np.where(confined_mask, c, 0.0)
+    k = int(np.argmax(np.abs(c)))
+    if not abs(c[k]) > 0:
+        raise ValueError(f"feedback.detector = {sensor!r} sees none of this body's librations")
+    cross = [AXES[j] for j in range(3) if j != k and abs(c[j]) > CROSS_SENSITIVITY * abs(c[k])]
+    if cross:
+        raise ValueError(
+            f"feedback.detector = {sensor!r} sees the librations about lab {AXES[k]} and "
+            f"{', '.join(cross)} together (sensitivities {np.array2string(c, precision=3)}); "
+            "a per-mode loop needs a sensor that records one mode: use feedback.detector = "
+            "'ideal'"
+        )
+    slope = c[k] / form[30]  # dP/dtheta_k (W/rad): q = (P - P0) / slope_form
+    power = detected_power(sensor, particle=particle, trap=trap)
+    s_imp = shot_noise_imprecision(power, slope, efficiency, trap.wavelength)
+    inv_c = tuple(1.0 / c[k] if j == k else 0.0 for j in range(3))
+    return form, inv_c, s_imp

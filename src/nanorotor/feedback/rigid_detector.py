@@ -69,6 +69,7 @@ __all__ = [
     "detector_rate_vector",
     "detector_signal_value",
     "rigid_detector_signal",
+    "detected_power",
 ]
 
 #: length of the coefficient array of :func:`rigid_detector_form`
@@ -226,23 +227,10 @@ def rigid_detector_form(
     paraxial focal field (Eq. 10) as the symmetric engine's detector. Raises ValueError for an
     unknown detector or a body without small-angle response (slope 0: e.g. a1 = a2 for pbs45).
     """
-    from ..detection import (
-        DETECTORS,
-        axial_offset_force_balance_tensor,
-        detector_kernels,
-        effective_polarizability_tensor,
-        incident_field_on_axis,
-    )
+    from ..detection import DETECTORS
 
-    if detector not in DETECTORS:
-        raise ValueError(f"detector must be one of {', '.join(DETECTORS)}; got {detector!r}")
+    kern, ea = _aperture(detector, particle, trap, offset, radiation_reaction, n_theta, n_phi)
     key, comp = DETECTORS[detector]
-    alpha = particle.polarizability_tensor
-    z = axial_offset_force_balance_tensor(alpha, trap) if offset is None else float(offset)
-    kern = detector_kernels(trap, offset=z, n_theta=n_theta, n_phi=n_phi)
-    ea = complex(incident_field_on_axis(z, trap)) * effective_polarizability_tensor(
-        alpha, trap.wavelength, radiation_reaction
-    )
     k = np.asarray(kern.h[key], dtype=complex)
     M = np.asarray(kern.M[key], dtype=complex)
     H = 0.5 * (M + M.conj().T)
@@ -281,3 +269,51 @@ def rigid_detector_form(
     coef[_P_REF] = p0
     coef[_INV] = 1.0 / slope
     return coef
+
+
+def _aperture(detector, particle, trap, offset, radiation_reaction, n_theta, n_phi):
+    """(kernels, E A): the detector's aperture kernels at the particle's axial offset (the
+    force balance unless given) and the body-frame E A of :func:`rigid_detector_form`."""
+    from ..detection import (
+        DETECTORS,
+        axial_offset_force_balance_tensor,
+        detector_kernels,
+        effective_polarizability_tensor,
+        incident_field_on_axis,
+    )
+
+    if detector not in DETECTORS:
+        raise ValueError(f"detector must be one of {', '.join(DETECTORS)}; got {detector!r}")
+    alpha = particle.polarizability_tensor
+    z = axial_offset_force_balance_tensor(alpha, trap) if offset is None else float(offset)
+    kern = detector_kernels(trap, offset=z, n_theta=n_theta, n_phi=n_phi)
+    ea = complex(incident_field_on_axis(z, trap)) * effective_polarizability_tensor(
+        alpha, trap.wavelength, radiation_reaction
+    )
+    return kern, ea
+
+
+def detected_power(
+    detector: str,
+    *,
+    particle,
+    trap,
+    offset: float | None = None,
+    radiation_reaction: bool = True,
+    n_theta: int = 64,
+    n_phi: int = 32,
+) -> float:
+    """The total power on ``detector``'s two ports (W) with the body at its calibration
+    orientation R0 (e1 along x, e2 along y): the aperture's "sum" signal
+    (``detection.signals_from_dipole``: the beam through the collection aperture, its
+    interference with the scattered light and the scattered light), whose photon shot noise is
+    the detector's imprecision (``detection.shot_noise_imprecision``). Arguments as
+    :func:`rigid_detector_form`."""
+    kern, ea = _aperture(detector, particle, trap, offset, radiation_reaction, n_theta, n_phi)
+    from ..detection import polarization_vector
+
+    R0 = particle.rotor(trap).polarizability_axes.T  # body -> lab at R0
+    p = R0 @ ea @ R0.T @ polarization_vector(trap.ellipticity)  # lab dipole (C m)
+    h, M = np.asarray(kern.h["sum"]), np.asarray(kern.M["sum"])
+    power = kern.incident["sum"] + np.real(p @ h) + np.real(np.conj(p) @ M @ p)
+    return float(power)

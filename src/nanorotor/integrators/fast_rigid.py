@@ -404,6 +404,8 @@ _NO_LOOP = {
     "ctl_signal": np.zeros(9),
     "ctl_omega": np.zeros(3),
     "ctl_delay": 0,
+    "ctl_sensor": np.zeros(FORM_SIZE),
+    "ctl_sensor_gain": np.zeros(3),
 }
 
 

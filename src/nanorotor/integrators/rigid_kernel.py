@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from ..feedback.rigid_detector import detector_rate_vector
+from ..feedback.rigid_detector import detector_rate_vector, detector_signal_value
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 from .history import delayed_weights, history_rows
 from .loop_step import loop_estimate, loop_update, mode_angles, riccati_step
@@ -107,6 +107,8 @@ class RigidKernelParameters(NamedTuple):
     ctl_signal: np.ndarray  #: (9,) H row-major (parametric feedback on the record)
     ctl_omega: np.ndarray  #: (3,) the measured modes' frequencies (rad/s; 0: not measured)
     ctl_delay: int  #: the torque acts this many loop samples (steps) after its estimate
+    ctl_sensor: np.ndarray  #: (FORM_SIZE,) a detector sensor's calibrated form q(R)
+    ctl_sensor_gain: np.ndarray  #: (3,) 1/c_k: y_k = f_k q / c_k (0: the mode's angle)
 
 
 # --------------------------------------------------------------------------------------------
@@ -421,15 +423,25 @@ def _noise_block(S, st, spare, has, use_gas, use_shot, ou, shot, al):
 
 
 @njit(cache=True, fastmath=_FMV)
-def _loop_block(S, rec, flip, c_r0, c_free, c_ang):
+def _loop_block(S, rec, flip, c_r0, c_free, c_ang, c_sf, c_sg):
     """The mode angles theta of every lane into rec[0:3] (the record before its noise), the
-    nearest equilibrium's flips into flip."""
+    nearest equilibrium's flips into flip; with a detector sensor (c_sg[k] != 0) mode k's
+    entry is its calibrated signal, f_k q(R) / c_k (docs/feedback.md, Eq. F26)."""
     qw, qx, qy, qz = S[0], S[1], S[2], S[3]
+    sensed = c_sg[0] != 0.0 or c_sg[1] != 0.0 or c_sg[2] != 0.0
     for l in range(qw.shape[0]):
         u0, u1, u2, v0, v1, v2, r0, r1, r2 = _rows(qw[l], qx[l], qy[l], qz[l])
         t0, t1, t2, fx, fy, fz = mode_angles(
             u0, u1, u2, v0, v1, v2, r0, r1, r2, c_r0, c_free, c_ang
         )
+        if sensed:
+            q = detector_signal_value(u0, u1, u2, v0, v1, v2, r0, r1, r2, c_sf)
+            if c_sg[0] != 0.0:
+                t0 = fx * q * c_sg[0]
+            if c_sg[1] != 0.0:
+                t1 = fy * q * c_sg[1]
+            if c_sg[2] != 0.0:
+                t2 = fz * q * c_sg[2]
         rec[0, l] = t0
         rec[1, l] = t1
         rec[2, l] = t2
@@ -624,6 +636,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     c_H = p.ctl_signal
     c_w = p.ctl_omega
     c_dly = p.ctl_delay
+    c_sf = p.ctl_sensor
+    c_sg = p.ctl_sensor_gain
     write_loop = out_loop.shape[1] == p.n_samples
     N = q0.shape[0]
     W = _LANES
@@ -740,7 +754,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                             )
                         hist[hrow, l] = cx * px[l] + cy * py[l] + cz * pz[l] + eta[l]
                 if ctl is not None and use_ctl:
-                    _loop_block(S, rec, flip, c_r0, c_free, c_ang)
+                    _loop_block(S, rec, flip, c_r0, c_free, c_ang, c_sf, c_sg)
                     for k in range(3):
                         if c_kal[k, 9] > 0.0:
                             riccati_step(cfb[k], ric[k], c_kal[k])
@@ -998,7 +1012,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
             st_run = st.copy()  # its draws leave the returned streams as without loop_out
             spare_run = spare.copy()
             has_run = has.copy()
-            _loop_block(S, rec, flip, c_r0, c_free, c_ang)
+            _loop_block(S, rec, flip, c_r0, c_free, c_ang, c_sf, c_sg)
             for k in range(3):
                 if c_kal[k, 9] > 0.0:
                     riccati_step(cfb[k], ric[k], c_kal[k])
