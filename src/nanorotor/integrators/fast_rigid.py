@@ -34,6 +34,7 @@ from ..models.rigid import (
     normalize_quaternion,
 )
 from ..noise.rigid_noise import RigidNoise, rigid_ou_parameters, rigid_shot_parameters
+from .com_step import COM_SIZE
 from .compositions import Composition, composition
 from .step_rule import (
     RATE_STEP_EXACT,
@@ -310,9 +311,11 @@ def rigid_kernel_parameters(
     kinetic: str | None = None,
     loop=None,
     temperature: float = 300.0,
+    com: np.ndarray | None = None,
 ):
     """The kernel's parameter record (.rigid_kernel.RigidKernelParameters); ``loop``: a
-    :class:`nanorotor.control.loop.MeasuredLoop`, designed at the step ``dt``."""
+    :class:`nanorotor.control.loop.MeasuredLoop`, designed at the step ``dt``; ``com``: the
+    centre of mass's record (.com_step.com_parameters), None: rotation only."""
     from .rigid_exact import canonical_frame
     from .rigid_kernel import RigidKernelParameters
 
@@ -386,6 +389,7 @@ def rigid_kernel_parameters(
         detector=detector,
         has_detector=has_detector,
         **(loop.kernel_arrays(dt, temperature, rotor, fb) if loop is not None else _NO_LOOP),
+        com_p=np.zeros(COM_SIZE) if com is None else np.ascontiguousarray(com, dtype=np.float64),
     )
 
 
@@ -426,6 +430,9 @@ def integrate_rigid_fast(
     max_rate: float | None = 0.0,
     loop=None,
     loop_out: np.ndarray | None = None,
+    com: np.ndarray | None = None,
+    com0: np.ndarray | None = None,
+    com_out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(q, pi) samples, (N, S, 4) and (N, S, 3), at equally spaced ``times`` (s; times[0] is the
     time of the initial states q0 (N, 4), pi0 (N, 3) kg m^2/s, body frame).
@@ -453,6 +460,14 @@ def integrate_rigid_fast(
     ``rng_state``. ``loop_out`` (N, S, 9), when given, receives per sample the record, the
     estimated angle and the estimated rate of the modes about lab x, y, z (NaN for a mode not
     measured; .rigid_kernel).
+
+    ``com``: the centre of mass in the Gaussian focus (issue 25; .com_step.com_parameters of
+    the rotor, the trap's focus and the mass): six degrees of freedom, with ``com0`` (N, 6) the
+    initial position (m) and velocity (m/s) and ``com_out`` (N, S, 6), filled with their
+    samples. Rotation and translation are coupled through the focus (the torque scales with the
+    intensity profile g(r), the force with the orientation). Not yet with noise, a measured
+    loop or lab feedback (ValueError); the step rule needs the fastest libration to be faster
+    than the centre of mass's transverse frequency, or ``steps_per_period``.
     """
     import numba
 
@@ -478,6 +493,19 @@ def integrate_rigid_fast(
             "a measured loop needs the shot noise of its light (its backaction): pass noise "
             "with a wavelength"
         )
+    if com is not None:
+        com0, com_out = _check_com(rotor, com, com0, com_out, N, times.size, steps_per_period)
+        if (
+            noise is not None
+            and noise.active
+            or loop is not None
+            or (feedback is not None and feedback.active)
+        ):
+            raise ValueError(
+                "the centre of mass runs without noise, a measured loop or lab feedback (delay, "
+                "detection noise, detectors) so far: the translational gas and recoil noise and "
+                "the position dependence of a detector are not implemented yet"
+            )
     if steps_per_period is None and max_rate is None and N > 0:
         from ..models.rigid import energy
 
@@ -505,6 +533,7 @@ def integrate_rigid_fast(
         kinetic=kinetic,
         loop=loop,
         temperature=temperature,
+        com=com,
     )
     if params.noise or params.det_sigma > 0 or params.ctl:
         if rng_state is None or rng_state.shape != (N, 4) or rng_state.dtype != np.uint64:
@@ -525,13 +554,44 @@ def integrate_rigid_fast(
         loop_out = np.empty((N, 0, 9))
     elif loop_out.shape != (N, times.size, 9):
         raise ValueError(f"loop_out must have shape ({N}, {times.size}, 9), got {loop_out.shape}")
-    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, loop_out, params, noisy, lab, ctl)
+    gate = True if com is not None else None
+    if com is None:
+        com0, com_out = np.empty((N, 6)), np.empty((N, 0, 6))
+    rigid_kernel(
+        q0, pi0, rng_state, out_q, out_pi, loop_out, params, noisy, lab, ctl, com0, com_out, gate
+    )
     if not math.isfinite(float(np.sum(out_pi))):
         raise RuntimeError("rigid fast integration produced non-finite values")
     if steps_per_period is None and max_rate:  # 0: the rate rule switched off
         rate_step = RATE_STEP_EXACT if kinetic == EXACT else RATE_STEP_SPLIT
         _warn_if_faster(rotor, out_pi, max_rate, rate_step / dt)
     return out_q, out_pi
+
+
+def _check_com(rotor, com, com0, com_out, N, S, steps_per_period):
+    """The centre of mass's arrays of :func:`integrate_rigid_fast`, checked."""
+    com = np.asarray(com)
+    if com.shape != (COM_SIZE,):
+        raise ValueError(f"com must be the {COM_SIZE} numbers of com_step.com_parameters")
+    com0 = np.ascontiguousarray(np.asarray(com0, dtype=np.float64))
+    if com0.shape != (N, 6) or not np.all(np.isfinite(com0)):
+        raise ValueError(f"com0 must be ({N}, 6) finite positions (m) and velocities (m/s)")
+    if com_out is None or com_out.shape != (N, S, 6):
+        raise ValueError(f"com_out must be an ({N}, {S}, 6) array")
+    if steps_per_period is None:
+        from ..models.rigid import equilibrium_rotations
+
+        # the transverse frequency at the focus: m Omega^2 = 4 |U_rot(R0)| / w0^2
+        R0 = equilibrium_rotations(rotor)[0]
+        wx, wy = rotor.field_weights
+        a = R0 @ rotor.polarizability_tensor @ R0.T
+        omega = math.sqrt(4.0 * (wx * a[0, 0] + wy * a[1, 1]) * com[0] * com[9])
+        if omega >= max(libration_modes(rotor)[0]):
+            raise ValueError(
+                f"the centre of mass oscillates at {omega:.3g} rad/s, faster than the fastest "
+                "libration, which sets the step: give steps_per_period (run.steps_per_period)"
+            )
+    return com0, com_out
 
 
 def _warn_if_faster(rotor: RigidRotor, out_pi: np.ndarray, max_rate: float, allowed: float) -> None:

@@ -33,6 +33,7 @@ from numba import njit, prange
 
 from ..feedback.rigid_detector import detector_rate_vector, detector_signal_value
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
+from .com_step import com_acceleration, com_acceleration_from
 from .history import delayed_weights, history_rows
 from .loop_step import loop_estimate, loop_update, mode_angles, riccati_step
 from .rigid_exact import free_rotation, free_rotation_block
@@ -109,6 +110,8 @@ class RigidKernelParameters(NamedTuple):
     ctl_delay: int  #: the torque acts this many loop samples (steps) after its estimate
     ctl_sensor: np.ndarray  #: (FORM_SIZE,) a detector sensor's calibrated form q(R)
     ctl_sensor_gain: np.ndarray  #: (3,) 1/c_k: y_k = f_k q / c_k (0: the mode's angle)
+    # the centre of mass in the Gaussian focus (issue 25; .com_step)
+    com_p: np.ndarray  #: (COM_SIZE,) .com_step.com_parameters (zeros: rotation only)
 
 
 # --------------------------------------------------------------------------------------------
@@ -540,12 +543,70 @@ def _loop_modulated_prediction(es, rec, qqe, chir2, m_lo, m_hi, c_w, dt):
 
 
 # --------------------------------------------------------------------------------------------
+# the centre of mass (.com_step)
+# --------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _com_kick(S, T, gk, tk, al, w2x, w2y, cp):
+    """The centre of mass's kick of length tk at the fixed (r, q) of every lane, v += a tk, and
+    gk = g(r) tk, the optical torque's kick time at the lane's position."""
+    qw, qx, qy, qz = S[0], S[1], S[2], S[3]
+    rx, ry, rz, vx, vy, vz = T
+    for l in range(qw.shape[0]):
+        u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(qw[l], qx[l], qy[l], qz[l])
+        g, ax, ay, az = com_acceleration(
+            rx[l], ry[l], rz[l], u0, u1, u2, v0, v1, v2, al, w2x, w2y, cp
+        )
+        vx[l] += ax * tk
+        vy[l] += ay * tk
+        vz[l] += az * tk
+        gk[l] = g * tk
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _com_plain_kick(S, T, tk, al, w2x, w2y, cp, diag, dc):
+    """The kick of length tk without feedback, rotation and centre of mass in one pass per lane
+    (the products alpha u, alpha v shared): pi += g(r) tau_b tk, v += a tk; the torque is
+    :func:`_body_torque` (or :func:`_body_torque_diag`), the same arithmetic, so that at g = 1
+    the rotation is the rotation-only kernel's bitwise."""
+    qw, qx, qy, qz, px, py, pz = S
+    rx, ry, rz, vx, vy, vz = T
+    axx, axy, axz, ayy, ayz, azz = al[0], al[1], al[2], al[3], al[4], al[5]
+    for l in range(qw.shape[0]):
+        u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(qw[l], qx[l], qy[l], qz[l])
+        au0 = axx * u0 + axy * u1 + axz * u2
+        au1 = axy * u0 + ayy * u1 + ayz * u2
+        au2 = axz * u0 + ayz * u1 + azz * u2
+        av0 = axx * v0 + axy * v1 + axz * v2
+        av1 = axy * v0 + ayy * v1 + ayz * v2
+        av2 = axz * v0 + ayz * v1 + azz * v2
+        if diag:
+            tx, ty, tz = _body_torque_diag(u0, u1, u2, v0, v1, v2, dc)
+        else:
+            tx = w2x * (au1 * u2 - au2 * u1) + w2y * (av1 * v2 - av2 * v1)
+            ty = w2x * (au2 * u0 - au0 * u2) + w2y * (av2 * v0 - av0 * v2)
+            tz = w2x * (au0 * u1 - au1 * u0) + w2y * (av0 * v1 - av1 * v0)
+        g, ax, ay, az = com_acceleration_from(
+            rx[l], ry[l], rz[l], u0, u1, u2, v0, v1, v2, au0, au1, au2, av0, av1, av2,
+            w2x, w2y, cp,
+        )  # fmt: skip
+        vx[l] += ax * tk
+        vy[l] += ay * tk
+        vz[l] += az * tk
+        f = g * tk
+        px[l] += tx * f
+        py[l] += ty * f
+        pz[l] += tz * f
+
+
+# --------------------------------------------------------------------------------------------
 # the kernel
 # --------------------------------------------------------------------------------------------
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
-def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
+def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, out_c, com):
     """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
     initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
     p: :class:`RigidKernelParameters`.
@@ -569,10 +630,16 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     p.has_detector: the loop measures the calibrated pbs45/split detector signal
     (nanorotor.feedback.rigid_detector, coefficients p.detector) instead of the ideal one.
 
-    noisy, lab: compile-time gates, None or True, as .kernel's: None removes the code of the
-    gas/shot noise (noisy) or of the detection noise, delay and detector (lab) before numba
-    types the kernel, so each feature set compiles only what it uses; the arithmetic of every
-    path is unchanged."""
+    The centre of mass (com, .com_step; issue 25): c0 (N, 6) the initial position (m) and
+    velocity (m/s), out_c (N, S, 6) their samples; each kick also accelerates the centre of mass
+    by the focus's force at the kick's fixed (r, q) and scales the optical torque by the
+    intensity profile g(r) (the feedback modulation's kick with it: its time tk becomes g tk),
+    and each drift moves r by v tau. The measured loop's torque is external (not scaled).
+
+    noisy, lab, ctl, com: compile-time gates, None or True, as .kernel's: None removes the code
+    of the gas/shot noise (noisy), of the detection noise, delay and detector (lab), of the
+    measured loop (ctl) or of the centre of mass (com) before numba types the kernel, so each
+    feature set compiles only what it uses; the arithmetic of every path is unchanged."""
     # parameters as tuples of scalars (loop invariants: no reloads inside the lane loops)
     inv_i = (p.inv_i[0], p.inv_i[1], p.inv_i[2])
     aa = p.alpha
@@ -638,6 +705,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     c_dly = p.ctl_delay
     c_sf = p.ctl_sensor
     c_sg = p.ctl_sensor_gain
+    cp = p.com_p
     write_loop = out_loop.shape[1] == p.n_samples
     N = q0.shape[0]
     W = _LANES
@@ -699,6 +767,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
         qqe = np.zeros(W)  # the estimate's q q' (parametric feedback on the record)
         tbuf = np.zeros((max(c_dly, 1), 3, W))  # the commanded torques of the delay
         cfb = c_cf.copy()  # the block's coefficients (a Kalman mode's follow its Riccati)
+        T = (np.empty(W), np.empty(W), np.empty(W), np.empty(W), np.empty(W), np.empty(W))
+        gk = np.empty(W)  # per lane: g(r) tk, the optical kick's time at the lane's position
         ric = c_kal[:, 10:13].copy()  # the Kalman modes' predicted covariances
         for l in range(W):
             i = i0 + l if l < m else i0
@@ -711,6 +781,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
             pz[l] = pi0[i, 2]
             for c in range(4):
                 st[l, c] = rng[i, c]
+            if com is not None:
+                for c in range(6):
+                    T[c][l] = c0[i, c]
         for l in range(m):
             out_q[i0 + l, 0, 0] = qw[l]
             out_q[i0 + l, 0, 1] = qx[l]
@@ -719,6 +792,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
             out_pi[i0 + l, 0, 0] = px[l]
             out_pi[i0 + l, 0, 1] = py[l]
             out_pi[i0 + l, 0, 2] = pz[l]
+            if com is not None:
+                for c in range(6):
+                    out_c[i0 + l, 0, c] = T[c][l]
         j = 0
         step = 0
         pend = 0.0
@@ -812,6 +888,10 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                             rot_coef[sub],
                             rot_len[sub],
                         )
+                    if com is not None and tau != 0.0:
+                        for c in range(3):
+                            for l in range(W):
+                                T[c][l] += T[3 + c][l] * tau
                     if sub == ns:
                         break
                     tk = (b[sub] + kpend) * dt if sub == 0 else b[sub] * dt
@@ -819,6 +899,11 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                     if merge and sub == ns - 1:
                         kpend = b[sub]
                         continue
+                    if com is not None and plain:  # the fused kick: one pass for both
+                        _com_plain_kick(S, T, tk, al, w2x, w2y, cp, diag, dc)
+                        continue
+                    if com is not None:
+                        _com_kick(S, T, gk, tk, al, w2x, w2y, cp)
                     if ctl is not None and use_ctl:
                         for l in range(W):  # the loop's torque, constant in the lab frame
                             u0, u1, u2, v0, v1, v2, r0, r1, r2_ = _rows(qw[l], qx[l], qy[l], qz[l])
@@ -833,7 +918,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                                 qw[l], qx[l], qy[l], qz[l]
                             )
                             tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
-                            f = tk * min(max(1.0 + chir2 * qqe[l], m_lo), m_hi)
+                            tkl = gk[l] if com is not None else tk
+                            f = tkl * min(max(1.0 + chir2 * qqe[l], m_lo), m_hi)
                             px[l] += tx * f
                             py[l] += ty * f
                             pz[l] += tz * f
@@ -851,7 +937,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                             sd = h0 * hist[j0, l] + h1 * hist[j1, l] + h2 * hist[j2, l]
                             sd += h3 * hist[j3, l]
                             mm = 1.0 + chir2 * sd if have else 1.0
-                            f = tk * min(max(mm, m_lo), m_hi)
+                            tkl = gk[l] if com is not None else tk
+                            f = tkl * min(max(mm, m_lo), m_hi)
                             px[l] += tx * f
                             py[l] += ty * f
                             pz[l] += tz * f
@@ -863,18 +950,20 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                                     qw[l], qx[l], qy[l], qz[l]
                                 )
                                 tx, ty, tz = _body_torque_diag(u0, u1, u2, v0, v1, v2, dc)
-                                px[l] += tx * tk
-                                py[l] += ty * tk
-                                pz[l] += tz * tk
+                                tkl = gk[l] if com is not None else tk
+                                px[l] += tx * tkl
+                                py[l] += ty * tkl
+                                pz[l] += tz * tkl
                         else:
                             for l in range(W):
                                 u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
                                     qw[l], qx[l], qy[l], qz[l]
                                 )
                                 tx, ty, tz = _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y)
-                                px[l] += tx * tk
-                                py[l] += ty * tk
-                                pz[l] += tz * tk
+                                tkl = gk[l] if com is not None else tk
+                                px[l] += tx * tkl
+                                py[l] += ty * tkl
+                                pz[l] += tz * tkl
                         continue
                     wide = False
                     if diag:
@@ -904,7 +993,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                                 ay,
                                 az,
                                 chir2,
-                                tk,
+                                gk[l] if com is not None else tk,
                                 m_lo,
                                 m_hi,
                                 bounded,
@@ -950,7 +1039,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                                 ay,
                                 az,
                                 chir2,
-                                tk,
+                                gk[l] if com is not None else tk,
                                 m_lo,
                                 m_hi,
                                 bounded,
@@ -972,7 +1061,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                     if wide:
                         for l in range(W):
                             if fl[l] != 0.0:
-                                F = kick_exact(s0a[l], kap[l], tk, m_lo, m_hi)
+                                tkl = gk[l] if com is not None else tk
+                                F = kick_exact(s0a[l], kap[l], tkl, m_lo, m_hi)
                                 px[l] = cpx[l] + tbx[l] * F
                                 py[l] = cpy[l] + tby[l] * F
                                 pz[l] = cpz[l] + tbz[l] * F
@@ -1008,6 +1098,9 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                 out_pi[i0 + l, s, 0] = px[l]
                 out_pi[i0 + l, s, 1] = py[l]
                 out_pi[i0 + l, s, 2] = pz[l]
+                if com is not None:
+                    for c in range(6):
+                        out_c[i0 + l, s, c] = T[c][l]
         if ctl is not None and use_ctl and write_loop:  # the last sample's measurement
             st_run = st.copy()  # its draws leave the returned streams as without loop_out
             spare_run = spare.copy()
