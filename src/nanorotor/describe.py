@@ -14,7 +14,14 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from .config import Config
 
-__all__ = ["Quantity", "PAPER_OMEGA", "derived_quantities", "confined_modes", "file_sizes"]
+__all__ = [
+    "Quantity",
+    "PAPER_OMEGA",
+    "derived_quantities",
+    "com_quantities",
+    "confined_modes",
+    "file_sizes",
+]
 
 #: a derived quantity: (value, unit); a value may be a list (or a string)
 Quantity = tuple[float | list, str]
@@ -37,7 +44,8 @@ def derived_quantities(cfg: Config) -> dict[str, Quantity]:
 
     Every shape carries ``mass`` (kg), ``moments_of_inertia`` (principal, about body x, y, z,
     kg m^2), ``polarizability`` (the body-frame tensor, C m^2/V) and ``libration_frequencies``
-    [omega_x, omega_y, omega_z] about the lab axes at equilibrium (rad/s, 0 for a free axis)."""
+    [omega_x, omega_y, omega_z] about the lab axes at equilibrium (rad/s, 0 for a free axis),
+    and the centre of mass in the focus (:func:`com_quantities`)."""
     s = cfg.system()
     if cfg.particle.symmetric:
         q = _symmetric_top_quantities(cfg, _symmetric_system(cfg, s))
@@ -45,10 +53,50 @@ def derived_quantities(cfg: Config) -> dict[str, Quantity]:
             q.update(_general_engine_step(cfg, s))
     else:
         q = _rigid_quantities(cfg, s)
+    # a general body as built for the run (a cluster's solve not repeated); a symmetric top
+    # as the particle itself (s may hold the general engine's rescaled stand-in)
+    q.update(com_quantities(cfg, None if cfg.particle.symmetric else s.particle))
     results, checkpoints = file_sizes(cfg)
     q["results file (estimated)"] = (float(results), "B")
     q["checkpoints while running (estimated)"] = (float(checkpoints), "B")
     return q
+
+
+#: what ``com_note`` says where the focus holds the body
+COM_THEORY_NOTE = "focus theory (nanorotor.focus), the laser's E0; the COM is not simulated"
+
+
+def com_quantities(cfg: Config, particle=None) -> dict[str, Quantity]:
+    """The centre of mass of the config's body in the focused Gaussian beam, by the focus
+    theory (docs/physics.md, "The Gaussian focus and six degrees of freedom"; no run simulates
+    the COM): ``com_frequencies`` [Omega_x, Omega_y, Omega_z] (rad/s,
+    :func:`nanorotor.focus.com_frequencies`) and ``equilibrium_offset`` [x, y, z] (m,
+    :func:`nanorotor.focus.equilibrium_offset`), and ``com_note`` (what they are).
+
+    The focus is the laser's own: ``cfg.trap.build()`` (E0 from power, numerical aperture and
+    wavelength, or ``trap.field_amplitude``), never the symmetric top's trap rescaled to
+    ``trap.angular_frequency`` (a rotation-only shortcut, ``Config._rigid_system``); the body
+    is ``cfg.particle.build()`` (or ``particle``, that particle built already). Where the focus
+    does not hold the body (:func:`nanorotor.focus.check_trappable` refuses it: scattering
+    beyond the axial gradient force, a body larger than the waist) both values are None and
+    ``com_note`` says why."""
+    from . import focus
+
+    trap = cfg.trap.build()
+    try:
+        body, _ = focus.as_focus_body(particle if particle is not None else cfg.particle.build())
+        modes = focus.small_oscillations(body, trap)  # about focus.equilibrium, once
+    except ValueError as exc:
+        return {
+            "com_frequencies": (None, "rad/s"),
+            "equilibrium_offset": (None, "m"),
+            "com_note": (f"the focus does not trap the body: {exc}", ""),
+        }
+    return {
+        "com_frequencies": (list(modes.com_frequencies), "rad/s"),
+        "equilibrium_offset": ([float(v) for v in modes.position], "m"),
+        "com_note": (COM_THEORY_NOTE, ""),
+    }
 
 
 def _symmetric_system(cfg: Config, s):

@@ -108,6 +108,7 @@ would make Omega_x != Omega_y), no gas damping of the COM.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -530,9 +531,9 @@ def check_trappable(
     the focus does not hold); a body whose polarizability along the light is not positive
     (no gradient trap); no stable zero of the axial force F_z(0, 0, z) (scattering, plus gravity
     along the beam, exceeds the largest restoring axial gradient force
-    (9/(32 sqrt 3)) a E0^2 / z_R, at z = z_R/sqrt 3)."""
-    from scipy.optimize import brentq
-
+    (9/(32 sqrt 3)) a E0^2 / z_R, at z = z_R/sqrt 3). The zero is found by bracketing to the
+    last bits (:func:`_bracket_root`; no scipy.optimize, whose import would double the time of
+    ``nanorotor info``)."""
     w0 = trap.waist
     if body.extent is not None and body.extent > w0:
         raise ValueError(
@@ -564,7 +565,28 @@ def check_trappable(
     i = min(idx, key=lambda j: abs(u[j] + u[j + 1]))
     if f[i + 1] == 0.0:
         return float(u[i + 1])
-    return float(brentq(_on_axis_force, u[i], u[i + 1], args=args, xtol=1e-15, rtol=1e-15))
+    return _bracket_root(lambda v: _on_axis_force(v, *args), float(u[i]), float(u[i + 1]))
+
+
+def _bracket_root(f, a: float, b: float, points: int = 65) -> float:
+    """The zero of f in [a, b] (f(a) and f(b) of opposite signs, or one of them 0) to the last
+    bits: f (vectorised) on ``points`` equally spaced points of the bracket, the sign change
+    taken as the new bracket, ~8 rounds of 65 points from a width of 0.005 to rounding."""
+    fa = float(f(a))
+    if fa == 0.0:
+        return a
+    while b - a > 4.0 * np.finfo(float).eps * max(abs(a), abs(b)):
+        u = np.linspace(a, b, points)
+        fu = np.asarray(f(u), dtype=float)
+        j = int(np.argmax(np.sign(fu) != np.sign(fa)))  # the first sign change (fu[0] = f(a))
+        if j == 0:  # f(b) rounded to f(a)'s side: nothing left to resolve
+            break
+        if fu[j] == 0.0:
+            return float(u[j])
+        if (u[j - 1], u[j]) == (a, b):
+            break
+        a, b, fa = float(u[j - 1]), float(u[j]), float(fu[j - 1])
+    return 0.5 * (a + b)
 
 
 def equilibrium(
@@ -580,8 +602,6 @@ def equilibrium(
     gravity, or gravity along z) x = y = 0 exactly; a transverse gravity is solved in 3D by
     Newton's method (scipy.optimize.root, analytic Jacobian) from the on-axis solution;
     ValueError if that fails (gravity beyond the transverse gradient force)."""
-    from scipy.optimize import root
-
     body, trap = _body_and_trap(system_or_body, trap)
     kw = dict(gravity=gravity, scattering=scattering, radiation_reaction=radiation_reaction)
     u = check_trappable(body, trap, **kw)
@@ -591,6 +611,8 @@ def equilibrium(
     g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
     if g[0] == 0.0 and g[1] == 0.0:
         return r0, R0
+    from scipy.optimize import root  # only here: ``nanorotor info`` stays without scipy.optimize
+
     scale = np.array([trap.waist, trap.waist, zr])
     K = stiffness_matrix(
         r0, R0, body, trap, scattering=scattering, radiation_reaction=radiation_reaction
@@ -743,6 +765,18 @@ def _clean_degenerate(w2: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return Y
 
 
+#: the 720 orderings of the six modes (for :func:`_assignment`)
+_PERMUTATIONS = np.array(list(itertools.permutations(range(6))))
+
+
+def _assignment(cost: np.ndarray) -> np.ndarray:
+    """cols (6,) minimising sum_i cost[i, cols[i]]: the linear assignment of the six coordinates
+    to the six modes, by trying every ordering (what scipy.optimize.linear_sum_assignment
+    returns for a unique optimum, without importing scipy.optimize)."""
+    totals = cost[np.arange(6), _PERMUTATIONS].sum(axis=1)
+    return _PERMUTATIONS[int(np.argmin(totals))]
+
+
 def small_oscillations(
     system_or_body,
     trap: Trap | None = None,
@@ -755,8 +789,6 @@ def small_oscillations(
 ) -> FocusModes:
     """The six normal modes of M q'' = -K q about (position, rotation), Eq. (F8); by default
     about the equilibrium (:func:`equilibrium`). M = diag(m, m, m, R I R^T)."""
-    from scipy.optimize import linear_sum_assignment
-
     body, trap = _body_and_trap(system_or_body, trap)
     kw = dict(scattering=scattering, radiation_reaction=radiation_reaction)
     if position is None:
@@ -781,7 +813,7 @@ def small_oscillations(
         w2, Y = np.linalg.eig(A)
         freqs = np.sqrt(w2.astype(complex))
     cost = -np.log(np.abs(Y) + 1e-300)
-    _, cols = linear_sum_assignment(cost)  # cols[coordinate] = mode
+    cols = _assignment(cost)  # cols[coordinate] = mode
     V = Ci.T @ Y
     return FocusModes(r, R, H, K, M, freqs[cols], V[:, cols])
 
