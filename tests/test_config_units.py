@@ -51,6 +51,7 @@ EXPECTED = {
     "feedback.bandpass_center": "rad/s",
     "feedback.bandpass_width": "1/s",
     "measurement.imprecision": "1/Hz",
+    "trap.gravity": "m/s^2",
 }
 
 

@@ -206,7 +206,7 @@ def test_text_table_rows(tmp_path):
     assert (
         "rad/s" in lines["com_frequencies"] and "[0, 0, 3.56068e-07]" in lines["equilibrium_offset"]
     )
-    assert "not simulated" in lines["com_note"]
+    assert "focus theory" in lines["com_note"]
 
 
 def test_the_scipy_free_root_and_assignment_of_the_focus():

@@ -78,6 +78,7 @@ ElectricField = _quantity("V/m")
 Rate = _quantity("1/s")
 AnglePSD = _quantity("1/Hz")  # rad^2/Hz (two-sided; radians are dimensionless)
 Torque = _quantity("N*m")
+Acceleration = _quantity("m/s^2")
 
 
 class _Section(BaseModel):
@@ -229,6 +230,27 @@ class TrapConfig(_Section):
     angular_frequency: AngularFrequency | None = Field(default=None, gt=0)
     #: sets E0 directly (instead of power and numerical_aperture)
     field_amplitude: ElectricField | None = Field(default=None, gt=0)
+    #: "plane": the field of the focus without spatial dependence, the centre of mass fixed (the
+    #: paper's); "gaussian": the paraxial Gaussian focus, the centre of mass moving in it (six
+    #: degrees of freedom, nanorotor.focus, issue 25)
+    beam: Literal["plane", "gaussian"] = "plane"
+    #: gravity's acceleration (three components, lab frame) on the centre of mass (gaussian)
+    gravity: Annotated[list[Acceleration], Field(min_length=3, max_length=3)] | None = None
+
+    @model_validator(mode="after")
+    def _beam(self) -> TrapConfig:
+        if self.beam == "gaussian" and self.angular_frequency is not None:
+            raise ValueError(
+                "trap.beam = 'gaussian' needs the laser's field (the focus's depth and "
+                "gradients): give power and numerical_aperture, or field_amplitude, not "
+                "angular_frequency (the rotation-only shortcut)"
+            )
+        if self.gravity is not None and self.beam != "gaussian":
+            raise ValueError(
+                "trap.gravity acts on the centre of mass, which moves only with trap.beam = "
+                "'gaussian'"
+            )
+        return self
 
     @model_validator(mode="after")
     def _one_field(self) -> TrapConfig:
@@ -619,7 +641,13 @@ OUTPUT_VARIABLES = SERIES_VARIABLES
 #: the series of one value per sample (not quaternion, mode_energy), occupation (per mode) and
 #: the traces
 WRITABLE_VARIABLES = (*OUTPUT_VARIABLES, "p45", "px")
-REDUCIBLE_VARIABLES = (*SYMMETRIC_TOP_VARIABLES, *REDUCIBLE_COMPONENT_VARIABLES, "p45", "px")
+REDUCIBLE_VARIABLES = (
+    *SYMMETRIC_TOP_VARIABLES,
+    *REDUCIBLE_COMPONENT_VARIABLES,
+    "com_energy",
+    "p45",
+    "px",
+)
 PRECISIONS = ("float64", "float32")
 
 
@@ -834,6 +862,37 @@ class Config(_Section):
         return self
 
     @model_validator(mode="after")
+    def _gaussian_beam(self) -> Config:
+        from .variables import COM_VARIABLES
+
+        wanted = sorted(set(COM_VARIABLES) & set(self.output.variables))
+        if self.trap.beam != "gaussian":
+            if wanted:
+                raise ValueError(
+                    f"output.variables {', '.join(wanted)}: the centre of mass moves only with "
+                    "trap.beam = 'gaussian' (the plane beam holds it fixed)"
+                )
+            return self
+        fb, env = self.feedback, self.environment
+        noisy = env.pressure > 0 or self.noise.shot_noise or self.measurement is not None
+        if noisy:
+            raise ValueError(
+                "trap.beam = 'gaussian' runs without noise so far: the centre of mass's gas "
+                "damping and photon recoil are not implemented yet (set environment.pressure "
+                "= 0, noise.shot_noise = false, and no [measurement])"
+            )
+        if fb.delay > 0 or fb.detection_noise > 0 or fb.detector != "ideal":
+            raise ValueError(
+                "trap.beam = 'gaussian' with feedback.delay, detection_noise or a detector is "
+                "not implemented yet (the detector's response to the position is not modelled)"
+            )
+        if self.run.method == "reference":
+            raise ValueError("trap.beam = 'gaussian' needs run.method = 'fast'")
+        if self.run.engine != "symmetric":  # (the engine table refuses the symmetric one)
+            self._rigid_system()  # the focus's own checks (can it trap the body?)
+        return self
+
+    @model_validator(mode="after")
     def _lab_feedback_needs_fast(self) -> Config:
         fb = self.feedback
         if self.run.method == "reference" and (fb.delay > 0 or fb.detection_noise > 0):
@@ -954,6 +1013,16 @@ class Config(_Section):
             self._environment(),
             None if damping is None else tuple(damping),
         )
+        if self.trap.beam == "gaussian":
+            from .focus import focus_motion
+
+            try:
+                motion = focus_motion(
+                    particle, system.trap, system.rotor, gravity=self.trap.gravity
+                )
+            except ValueError as exc:
+                raise ValueError(f"trap.beam = 'gaussian': {exc}") from None
+            system = system.replace(focus=motion)
         if self.measurement is None:
             return system
         from .control.loop import measured_loop

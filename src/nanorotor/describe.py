@@ -63,13 +63,16 @@ def derived_quantities(cfg: Config) -> dict[str, Quantity]:
 
 
 #: what ``com_note`` says where the focus holds the body
-COM_THEORY_NOTE = "focus theory (nanorotor.focus), the laser's E0; the COM is not simulated"
+COM_THEORY_NOTE = (
+    "focus theory (nanorotor.focus), the laser's E0; the centre of mass moves in a run with "
+    "trap.beam = 'gaussian' (else it is held fixed)"
+)
 
 
 def com_quantities(cfg: Config, particle=None) -> dict[str, Quantity]:
     """The centre of mass of the config's body in the focused Gaussian beam, by the focus
-    theory (docs/physics.md, "The Gaussian focus and six degrees of freedom"; no run simulates
-    the COM): ``com_frequencies`` [Omega_x, Omega_y, Omega_z] (rad/s,
+    theory (docs/physics.md, "The Gaussian focus and six degrees of freedom"; a run moves the
+    COM with trap.beam = "gaussian"): ``com_frequencies`` [Omega_x, Omega_y, Omega_z] (rad/s,
     :func:`nanorotor.focus.com_frequencies`) and ``equilibrium_offset`` [x, y, z] (m,
     :func:`nanorotor.focus.equilibrium_offset`), and ``com_note`` (what they are).
 

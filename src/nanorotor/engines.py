@@ -114,6 +114,15 @@ FEATURES: tuple[Feature, ...] = (
         ),
     ),
     Feature(
+        "trap.beam = 'gaussian' (the centre of mass in the focus), output 'position', "
+        "'velocity', 'com_energy'",
+        False,
+        True,
+        "the centre of mass moves in the general kernel, with the rotation it is coupled to "
+        "(a symmetric top runs it there)",
+        lambda c: c.trap.beam == "gaussian",
+    ),
+    Feature(
         "initial.quaternion with the symmetry axis along lab z (beta = 0 or pi)",
         False,
         True,

@@ -149,6 +149,21 @@ def integrate_states(
     )
 
 
+def com_states(config: Config, system: RigidSystem, indices) -> np.ndarray:
+    """(N, 6) initial positions (m) and velocities (m/s) of the centre of mass
+    (trap.beam = "gaussian"; nanorotor.focus.FocusMotion): thermal about the equilibrium at the
+    run's temperature from trajectory k's own stream (streams.com_generator), or at rest at the
+    equilibrium with a fixed [initial] orientation."""
+    from .streams import com_generator
+
+    idx = np.atleast_1d(np.asarray(indices))
+    motion = system.focus
+    if config.initial is not None:
+        return motion.at_rest(len(idx))
+    gens = [com_generator(config.run.seed, k) for k in idx]
+    return motion.thermal_states(system.temperature, gens)
+
+
 def integrate_rigid_states(
     config: Config,
     system: RigidSystem,
@@ -157,11 +172,24 @@ def integrate_rigid_states(
     workers: int = 1,
     indices=None,
     loop_out: np.ndarray | None = None,
+    com_out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(q, pi) samples (N, S, 4), (N, S, 3) of a general body's states (q0, pi0); a measured
-    loop's record and estimates into ``loop_out`` (N, S, 9) when given."""
+    loop's record and estimates into ``loop_out`` (N, S, 9) when given; with the centre of mass
+    in the focus (system.focus), its positions and velocities into ``com_out`` (N, S, 6)
+    (required then), from :func:`com_states`."""
     q0, pi0 = states
     idx = np.arange(len(q0)) if indices is None else np.atleast_1d(indices)
+    motion = getattr(system, "focus", None)
+    com = {}
+    if motion is not None:
+        if com_out is None:
+            raise ValueError("a run in the Gaussian focus needs com_out (N, S, 6)")
+        com = {
+            "com": np.array(motion.kernel),
+            "com0": com_states(config, system, idx),
+            "com_out": com_out,
+        }
     noisy = system.environment.active
     detected = system.feedback.active and system.feedback.detection_noise > 0
     if config.run.method == "reference":  # (detection noise and delay: the config refuses)
@@ -193,6 +221,7 @@ def integrate_rigid_states(
         max_rate=rigid_max_rate(config, system),
         loop=loop,
         loop_out=loop_out,
+        **com,
     )
 
 
@@ -238,25 +267,32 @@ def trajectory_observables(
     either kind of body."""
     system = config.system()
     times = config.sample_times()
-    a, b, loop = _samples(config, system, times, indices, workers)
+    a, b, extra = _samples(config, system, times, indices, workers)
     if isinstance(system, RigidSystem):
-        return rigid_observables(a, b, system, times, config.output.variables, loop=loop)
+        return rigid_observables(a, b, system, times, config.output.variables, **extra)
     return observables(a, b, system, times, config.output.variables)
 
 
 def _samples(config: Config, system, times: np.ndarray, indices, workers: int):
-    """(a, b, loop) of trajectories ``indices``: the state samples of .integrate_states and the
-    measured loop's (N, S, 9) record and estimates when the config writes any (else None)."""
+    """(a, b, extra) of trajectories ``indices``: the state samples of .integrate_states, and in
+    ``extra`` the measured loop's (N, S, 9) record and estimates when the config writes any
+    ("loop") and the centre of mass's (N, S, 6) samples in the Gaussian focus ("com")."""
     states = initial_states(config, system, indices)
-    loop = None
-    if isinstance(system, RigidSystem) and set(LOOP_VARIABLES) & set(config.output.variables):
-        loop = np.empty((len(states[0]), times.size, 9))
+    extra = {}
+    if isinstance(system, RigidSystem):
+        n = len(states[0])
+        if set(LOOP_VARIABLES) & set(config.output.variables):
+            extra["loop"] = np.empty((n, times.size, 9))
+        if getattr(system, "focus", None) is not None:
+            extra["com"] = np.empty((n, times.size, 6))
+    if extra:
         a, b = integrate_rigid_states(
-            config, system, states, times, workers, indices, loop_out=loop
-        )
-        return a, b, loop
+            config, system, states, times, workers, indices,
+            loop_out=extra.get("loop"), com_out=extra.get("com"),
+        )  # fmt: skip
+        return a, b, extra
     a, b = integrate_states(config, system, states, times, workers=workers, indices=indices)
-    return a, b, loop
+    return a, b, extra
 
 
 def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[str, np.ndarray]:
@@ -268,8 +304,8 @@ def chunk_result(config: Config, indices: np.ndarray, workers: int = 1) -> dict[
         return trajectory_observables(config, indices, workers)
     system = config.system()
     times = config.sample_times()
-    a, b, loop = _samples(config, system, times, indices, workers)
-    return chunk_outputs(config, system, a, b, times, np.atleast_1d(indices), loop=loop)
+    a, b, extra = _samples(config, system, times, indices, workers)
+    return chunk_outputs(config, system, a, b, times, np.atleast_1d(indices), **extra)
 
 
 def file_attrs(config: Config) -> dict:

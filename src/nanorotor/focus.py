@@ -1,9 +1,11 @@
-"""The paraxial Gaussian focus and the six degrees of freedom of a trapped body (theory only).
+"""The paraxial Gaussian focus and the six degrees of freedom of a trapped body.
 
-Issue 25, the physics foundation: the centre of mass (COM) of a point-dipole body in the
-focused Gaussian beam, coupled to its rotation. Pure numpy/scipy, SI units; nothing here is
-integrated in time (no kernel, no config keys). docs/physics.md, section "The Gaussian focus and
-six degrees of freedom (theory only)", states the same formulas with the labels used below.
+Issue 25, the physics: the centre of mass (COM) of a point-dipole body in the focused Gaussian
+beam, coupled to its rotation. Pure numpy/scipy, SI units; the kernel that integrates it is
+nanorotor.integrators.com_step (the same force, compiled; tested against this module), and a
+run's :class:`FocusMotion` (``trap.beam = "gaussian"``) is built here. docs/physics.md, section
+"The Gaussian focus and six degrees of freedom", states the same formulas with the labels used
+below.
 
 Conventions (as nanorotor.detection and nanorotor.models.rigid): time dependence exp(-i w t),
 beam along +z, focus at the origin, waist w0 = ``trap.waist`` = lambda/(pi NA), Rayleigh range
@@ -152,6 +154,8 @@ __all__ = [
     "small_oscillations",
     "com_frequencies",
     "closed_form_com_frequencies",
+    "FocusMotion",
+    "focus_motion",
 ]
 
 EPS0 = sc.epsilon_0
@@ -855,3 +859,65 @@ def closed_form_com_frequencies(
     wr2 = a * e2 / (body.mass * w0**2 * (1.0 + u**2) ** 2)
     wz2 = a * e2 * (1.0 - 3.0 * u**2) / (2.0 * body.mass * zr**2 * (1.0 + u**2) ** 3)
     return math.sqrt(wr2), math.sqrt(wr2), math.sqrt(max(wz2, 0.0))
+
+
+# ----------------------------------------------------------------------------- six-DOF runs
+@dataclass(frozen=True)
+class FocusMotion:
+    """The centre of mass of a run in the Gaussian focus (``trap.beam = "gaussian"``): the
+    kernel's record ``kernel`` (nanorotor.integrators.com_step.com_parameters), the
+    equilibrium ``equilibrium`` (3,) (m), the COM block of the stiffness ``stiffness`` (3, 3)
+    (N/m, symmetrised: K_tt of Eq. F8 at the equilibrium) and the ``mass`` (kg)."""
+
+    kernel: tuple[float, ...]
+    equilibrium: tuple[float, float, float]
+    stiffness: tuple[tuple[float, float, float], ...]
+    mass: float
+
+    def thermal_states(self, temperature: float, generators) -> np.ndarray:
+        """(N, 6) positions (m) and velocities (m/s) of the harmonic canonical state about the
+        equilibrium at ``temperature`` (K): r - r_eq ~ N(0, k_B T K^-1), v ~ N(0, k_B T / m),
+        one trajectory per generator (numpy Generators: the run's own per-trajectory streams,
+        so a state depends on its trajectory alone)."""
+        kT = sc.k * float(temperature)
+        L = np.linalg.cholesky(kT * np.linalg.inv(np.array(self.stiffness)))
+        out = np.empty((len(generators), 6))
+        for i, g in enumerate(generators):
+            z = g.standard_normal(6)
+            out[i, :3] = np.array(self.equilibrium) + L @ z[:3]
+            out[i, 3:] = math.sqrt(kT / self.mass) * z[3:]
+        return out
+
+    def at_rest(self, n: int) -> np.ndarray:
+        """(n, 6): at the equilibrium, at rest (a fixed ``[initial]`` orientation)."""
+        out = np.zeros((n, 6))
+        out[:, :3] = self.equilibrium
+        return out
+
+    def energy(self, com: np.ndarray) -> np.ndarray:
+        """E = m v^2/2 + (r - r_eq)^T K (r - r_eq)/2 (K, as E/k_B) of samples (..., 6): the
+        centre of mass's small-oscillation energy above its equilibrium."""
+        d = com[..., :3] - np.array(self.equilibrium)
+        pot = 0.5 * np.einsum("...i,ij,...j->...", d, np.array(self.stiffness), d)
+        return (0.5 * self.mass * np.sum(com[..., 3:] ** 2, axis=-1) + pot) / sc.k
+
+
+def focus_motion(particle, trap: Trap, rotor, *, gravity=None) -> FocusMotion:
+    """The :class:`FocusMotion` of ``particle`` (what :func:`as_focus_body` accepts) in the
+    focus of ``trap`` whose field the ``rotor`` (nanorotor.models.rigid.RigidRotor) sees, with
+    the scattering force and optional ``gravity`` (m/s^2); ValueError where the focus does not
+    trap it (:func:`check_trappable`)."""
+    from .integrators.com_step import com_parameters
+
+    body, _ = as_focus_body(particle)
+    r, R0 = equilibrium(body, trap, gravity=gravity)
+    K = stiffness_matrix(r, R0, body, trap)[:3, :3]
+    K = 0.5 * (K + K.T)
+    g = (0.0, 0.0, 0.0) if gravity is None else tuple(float(x) for x in gravity)
+    kern = com_parameters(rotor, trap, body.mass, gravity=g)
+    return FocusMotion(
+        tuple(float(x) for x in kern),
+        tuple(float(x) for x in r),
+        tuple(tuple(float(x) for x in row) for row in K),
+        float(body.mass),
+    )

@@ -62,6 +62,7 @@ def rigid_observables(
     times: np.ndarray,
     variables=None,
     loop: np.ndarray | None = None,
+    com: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Per-sample observables of a general body's (q, pi) samples (N, S, 4), (N, S, 3).
 
@@ -75,7 +76,9 @@ def rigid_observables(
     which 1 + chi R_f^2 q q' < 0 (m clipped to 0; q q' the loop's measured signal, ideal or
     the detector's). ``loop`` (N, S, 9): a measured loop's record, estimated angles and rates
     per mode (nanorotor.integrators.rigid_kernel), for ``record``, ``estimate`` and
-    ``estimate_rate`` (docs/feedback.md)."""
+    ``estimate_rate`` (docs/feedback.md). ``com`` (N, S, 6): the centre of mass's position and
+    velocity in the Gaussian focus (system.focus), for ``position``, ``velocity`` and
+    ``com_energy`` (nanorotor.focus.FocusMotion.energy)."""
     from .models import rigid
 
     names = set(variables) if variables is not None else set(SERIES_VARIABLES)
@@ -97,6 +100,13 @@ def rigid_observables(
     for j, name in enumerate(("record", "estimate", "estimate_rate")):
         if name in names and loop is not None:
             out[name] = np.ascontiguousarray(loop[:, :, 3 * j : 3 * j + 3])
+    if com is not None:
+        if "position" in names:
+            out["position"] = np.ascontiguousarray(com[:, :, :3])
+        if "velocity" in names:
+            out["velocity"] = np.ascontiguousarray(com[:, :, 3:])
+        if "com_energy" in names:
+            out["com_energy"] = system.focus.energy(com)
     out["omega3"] = (pi[:, 0] / rotor.inertia) @ rotor.long_axis
     if fb.active:
         chi = fb.strength_at(times)

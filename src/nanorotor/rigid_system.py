@@ -155,6 +155,8 @@ class RigidSystem:
     rotational_damping: tuple[float, float, float] | None = None
     #: the measured feedback loop (nanorotor.control.loop.MeasuredLoop; None: none)
     loop: object | None = None
+    #: the centre of mass in the Gaussian focus (nanorotor.focus.FocusMotion; None: fixed)
+    focus: object | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.temperature) and self.temperature > 0):

@@ -15,7 +15,9 @@ __all__ = [
     "STREAM_INITIAL",
     "STREAM_NOISE",
     "STREAM_DETECTOR",
+    "STREAM_COM",
     "initial_generator",
+    "com_generator",
     "detector_generator",
     "noise_generator",
     "noise_rng_states",
@@ -24,11 +26,18 @@ __all__ = [
 STREAM_INITIAL = 0  #: stream id of the initial states
 STREAM_NOISE = 1  #: stream id of the noise (gas, shot noise, detection noise)
 STREAM_DETECTOR = 2  #: stream id of the noise added to computed detector traces (outputs)
+STREAM_COM = 3  #: stream id of the centre of mass's initial state (trap.beam = "gaussian")
 
 
 def initial_generator(seed: int, k: int) -> np.random.Generator:
     """numpy's generator of trajectory k's initial state."""
     return np.random.default_rng((int(seed), STREAM_INITIAL, int(k)))
+
+
+def com_generator(seed: int, k: int) -> np.random.Generator:
+    """numpy's generator of trajectory k's centre-of-mass initial state (its own stream, so the
+    rotation's initial states are those of a run without the centre of mass)."""
+    return np.random.default_rng((int(seed), STREAM_COM, int(k)))
 
 
 def noise_generator(seed: int, k: int) -> np.random.Generator:

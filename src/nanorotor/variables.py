@@ -11,6 +11,7 @@ __all__ = [
     "SYMMETRIC_TOP_VARIABLES",
     "RIGID_ONLY_VARIABLES",
     "LOOP_VARIABLES",
+    "COM_VARIABLES",
     "REDUCIBLE_COMPONENT_VARIABLES",
     "TRAJECTORY_VARIABLES",
     "VARIABLE_ATTRS",
@@ -31,11 +32,14 @@ SYMMETRIC_TOP_VARIABLES: tuple[str, ...] = (
 RIGID_ONLY_VARIABLES: tuple[str, ...] = ("quaternion", "mode_energy", "occupation")
 #: variables of a measured loop ([measurement]; nanorotor.control): the record and the estimate
 LOOP_VARIABLES: tuple[str, ...] = ("record", "estimate", "estimate_rate")
+#: variables of the centre of mass (trap.beam = "gaussian"; nanorotor.focus)
+COM_VARIABLES: tuple[str, ...] = ("position", "velocity", "com_energy")
 #: variables over (trajectory, time[, component]) that ``[output] variables`` may select
 SERIES_VARIABLES: tuple[str, ...] = (
     *SYMMETRIC_TOP_VARIABLES,
     *RIGID_ONLY_VARIABLES,
     *LOOP_VARIABLES,
+    *COM_VARIABLES,
 )
 #: series with a trailing dimension: its name and the coordinate's labels
 COMPONENTS: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -45,9 +49,11 @@ COMPONENTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "record": ("mode", ("x", "y", "z")),
     "estimate": ("mode", ("x", "y", "z")),
     "estimate_rate": ("mode", ("x", "y", "z")),
+    "position": ("axis", ("x", "y", "z")),
+    "velocity": ("axis", ("x", "y", "z")),
 }
 #: series with components that ``statistics``, ``final`` and ``psd`` reduce per component
-REDUCIBLE_COMPONENT_VARIABLES: tuple[str, ...] = ("occupation",)
+REDUCIBLE_COMPONENT_VARIABLES: tuple[str, ...] = ("occupation", "position", "velocity")
 #: variables over trajectory, always written
 TRAJECTORY_VARIABLES: tuple[str, ...] = ("omega3", "clip_count")
 
@@ -87,6 +93,16 @@ VARIABLE_ATTRS: dict[str, dict[str, str]] = {
     "estimate_rate": {
         "units": "rad/s",
         "long_name": "the loop's estimate of the mode rates theta_k' (docs/feedback.md)",
+    },
+    "position": {
+        "units": "m",
+        "long_name": "position of the centre of mass (lab x, y, z; the focus at the origin)",
+    },
+    "velocity": {"units": "m/s", "long_name": "velocity of the centre of mass (lab x, y, z)"},
+    "com_energy": {
+        "units": "K",
+        "long_name": "(m v^2/2 + dr^T K dr/2)/k_B: the centre of mass's small-oscillation energy "
+        "above its equilibrium (K the focus's stiffness, nanorotor.focus Eq. F8)",
     },
     "omega3": {
         "units": "rad/s",

@@ -34,7 +34,13 @@ from numba import njit
 from .. import constants as sc
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
 
-__all__ = ["COM_SIZE", "com_acceleration", "com_acceleration_from", "com_parameters"]
+__all__ = [
+    "COM_SIZE",
+    "alpha_times",
+    "com_acceleration",
+    "com_acceleration_from",
+    "com_parameters",
+]
 
 #: length of the parameter array: 1/w0^2, 1/z_R, k, C/m, cos^2 th, sin^2 th, g_grav (3), 1/m
 COM_SIZE = 10
@@ -78,18 +84,24 @@ def com_parameters(
 
 
 @njit(cache=True, inline="always")
+def alpha_times(al, w0, w1, w2):
+    """alpha w (body frame) for the body alpha ``al`` = (xx, xy, xz, yy, yz, zz): the product
+    of the optical torque (.rigid_kernel._body_torque), the potential and the scattering."""
+    return (
+        al[0] * w0 + al[1] * w1 + al[2] * w2,
+        al[1] * w0 + al[3] * w1 + al[4] * w2,
+        al[2] * w0 + al[4] * w1 + al[5] * w2,
+    )
+
+
+@njit(cache=True, inline="always")
 def com_acceleration(x, y, z, u0, u1, u2, v0, v1, v2, al, w2x, w2y, cp):
     """(g, a_x, a_y, a_z): the intensity profile g(r) (dimensionless) and the centre of mass's
     acceleration (m/s^2) at position (x, y, z) (m) and the orientation with rows u, v of R
     (module docstring; ``al`` the body alpha (xx, xy, xz, yy, yz, zz), ``w2x`` = 2 w_x,
     ``w2y`` = 2 w_y as the kernel's torque, ``cp`` :func:`com_parameters`)."""
-    axx, axy, axz, ayy, ayz, azz = al[0], al[1], al[2], al[3], al[4], al[5]
-    au0 = axx * u0 + axy * u1 + axz * u2
-    au1 = axy * u0 + ayy * u1 + ayz * u2
-    au2 = axz * u0 + ayz * u1 + azz * u2
-    av0 = axx * v0 + axy * v1 + axz * v2
-    av1 = axy * v0 + ayy * v1 + ayz * v2
-    av2 = axz * v0 + ayz * v1 + azz * v2
+    au0, au1, au2 = alpha_times(al, u0, u1, u2)
+    av0, av1, av2 = alpha_times(al, v0, v1, v2)
     return com_acceleration_from(x, y, z, u0, u1, u2, v0, v1, v2, au0, au1, au2, av0, av1, av2,
                                  w2x, w2y, cp)  # fmt: skip
 

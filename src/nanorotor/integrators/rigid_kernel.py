@@ -33,7 +33,7 @@ from numba import njit, prange
 
 from ..feedback.rigid_detector import detector_rate_vector, detector_signal_value
 from . import compile_target  # noqa: F401  (numba's CPU target, before any compile)
-from .com_step import com_acceleration, com_acceleration_from
+from .com_step import alpha_times, com_acceleration, com_acceleration_from
 from .history import delayed_weights, history_rows
 from .loop_step import loop_estimate, loop_update, mode_angles, riccati_step
 from .rigid_exact import free_rotation, free_rotation_block
@@ -233,13 +233,14 @@ def _rows(w, x, y, z):
 @njit(cache=True, fastmath=_FMV, inline="always")
 def _body_torque(u0, u1, u2, v0, v1, v2, al, w2x, w2y):
     """tau_b = 2 w_x (alpha u) x u + 2 w_y (alpha v) x v (Eq. R2 in the body frame)."""
-    axx, axy, axz, ayy, ayz, azz = al[0], al[1], al[2], al[3], al[4], al[5]
-    au0 = axx * u0 + axy * u1 + axz * u2
-    au1 = axy * u0 + ayy * u1 + ayz * u2
-    au2 = axz * u0 + ayz * u1 + azz * u2
-    av0 = axx * v0 + axy * v1 + axz * v2
-    av1 = axy * v0 + ayy * v1 + ayz * v2
-    av2 = axz * v0 + ayz * v1 + azz * v2
+    au0, au1, au2 = alpha_times(al, u0, u1, u2)
+    av0, av1, av2 = alpha_times(al, v0, v1, v2)
+    return _torque_of(u0, u1, u2, v0, v1, v2, au0, au1, au2, av0, av1, av2, w2x, w2y)
+
+
+@njit(cache=True, fastmath=_FMV, inline="always")
+def _torque_of(u0, u1, u2, v0, v1, v2, au0, au1, au2, av0, av1, av2, w2x, w2y):
+    """tau_b of :func:`_body_torque` from the products alpha u, alpha v."""
     return (
         w2x * (au1 * u2 - au2 * u1) + w2y * (av1 * v2 - av2 * v1),
         w2x * (au2 * u0 - au0 * u2) + w2y * (av2 * v0 - av0 * v2),
@@ -572,21 +573,14 @@ def _com_plain_kick(S, T, tk, al, w2x, w2y, cp, diag, dc):
     the rotation is the rotation-only kernel's bitwise."""
     qw, qx, qy, qz, px, py, pz = S
     rx, ry, rz, vx, vy, vz = T
-    axx, axy, axz, ayy, ayz, azz = al[0], al[1], al[2], al[3], al[4], al[5]
     for l in range(qw.shape[0]):
         u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(qw[l], qx[l], qy[l], qz[l])
-        au0 = axx * u0 + axy * u1 + axz * u2
-        au1 = axy * u0 + ayy * u1 + ayz * u2
-        au2 = axz * u0 + ayz * u1 + azz * u2
-        av0 = axx * v0 + axy * v1 + axz * v2
-        av1 = axy * v0 + ayy * v1 + ayz * v2
-        av2 = axz * v0 + ayz * v1 + azz * v2
+        au0, au1, au2 = alpha_times(al, u0, u1, u2)
+        av0, av1, av2 = alpha_times(al, v0, v1, v2)
         if diag:
             tx, ty, tz = _body_torque_diag(u0, u1, u2, v0, v1, v2, dc)
         else:
-            tx = w2x * (au1 * u2 - au2 * u1) + w2y * (av1 * v2 - av2 * v1)
-            ty = w2x * (au2 * u0 - au0 * u2) + w2y * (av2 * v0 - av0 * v2)
-            tz = w2x * (au0 * u1 - au1 * u0) + w2y * (av0 * v1 - av1 * v0)
+            tx, ty, tz = _torque_of(u0, u1, u2, v0, v1, v2, au0, au1, au2, av0, av1, av2, w2x, w2y)
         g, ax, ay, az = com_acceleration_from(
             rx[l], ry[l], rz[l], u0, u1, u2, v0, v1, v2, au0, au1, au2, av0, av1, av2,
             w2x, w2y, cp,

@@ -92,17 +92,19 @@ def chunk_outputs(
     times: np.ndarray,
     indices: np.ndarray,
     loop: np.ndarray | None = None,
+    com: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The checkpoint arrays of trajectories ``indices`` (contiguous) from their samples: (n, L)
     of a symmetric top, (q, pi) of a general body (``nanorotor.rigid_system.RigidSystem``);
-    ``loop``: a measured loop's record and estimates (N, S, 9), for its variables."""
+    ``loop``: a measured loop's record and estimates (N, S, 9), for its variables; ``com``: the
+    centre of mass's samples (N, S, 6) in the Gaussian focus, for its variables."""
     from ..observables import observables, rigid_observables
     from ..rigid_system import RigidSystem
 
     if isinstance(system, RigidSystem):
 
         def observe(a, b, system, times, names):
-            return rigid_observables(a, b, system, times, names, loop=loop)
+            return rigid_observables(a, b, system, times, names, loop=loop, com=com)
     else:
         observe = observables
     out_cfg = config.output
