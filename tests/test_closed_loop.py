@@ -213,12 +213,12 @@ def test_loop_results_do_not_depend_on_chunks_or_workers():
         assert np.array_equal(whole[name][33:37], part[name], equal_nan=True), name
 
 
-def _parametric(record: dict | None, eta_temperature: float = 1.0):
+def _parametric(record: dict | None, eta_temperature: float = 1.0, delay: float = 0.0):
     base = {k: dict(v) for k, v in ASYMMETRIC.items()}
     base["environment"].update(
         pressure=PRESSURE, temperature=eta_temperature, gas_temperature=300.0
     )
-    base["feedback"] = {"signal": "xi+eta+zeta", "strength": 1e11}
+    base["feedback"] = {"signal": "xi+eta+zeta", "strength": 1e11, "delay": delay}
     base["run"] = {"trajectories": 300, "duration": 1e-3, "seed": 3, "steps_per_period": 40}
     base["output"] = {"sample_interval": 1e-5, "variables": ["mode_energy"]}
     if record is None:
@@ -246,6 +246,26 @@ def test_parametric_feedback_on_a_perfect_record_is_the_ideal_loop():
     quantum = _parametric({"efficiency": 1.0})
     a, b = ideal[:, -1].mean(), quantum[:, -1].mean()
     assert a * (1 - 0.03) < b < 1.1 * a, (a, b)
+
+
+def test_delayed_parametric_feedback_on_a_perfect_record_is_the_delayed_ideal_loop():
+    """feedback.delay on parametric feedback on the record: the modulation applies the
+    estimate's q q' of d = 3 loop samples before (40 per period), held over a sample, so on a
+    vanishing imprecision it is the ideal signal's lab delay (the interpolated history) of
+    d + 1/2 steps: the paired difference of the ensemble-mean mode energy below 2 % of it at
+    every 0.1 ms over 1 ms (measured <= 0.72 %), while the delay itself changes the energy by
+    31-37 % (the undelayed ideal loop against the delayed one)."""
+    base = {k: dict(v) for k, v in ASYMMETRIC.items()}
+    base["environment"]["pressure"] = PRESSURE
+    s = parse_config(base).system()
+    dt, _ = rigid_step(s.rotor, s.feedback, 1e-5, steps_per_period=40)
+    ideal = _parametric(None, delay=3.5 * dt)
+    perfect = _parametric({"imprecision": 1e-30}, delay=3 * dt)
+    undelayed = _parametric(None)
+    for i in range(10, ideal.shape[1], 10):
+        a, b, c = ideal[:, i].mean(), perfect[:, i].mean(), undelayed[:, i].mean()
+        assert abs(b - a) < 0.02 * a, (i, a, b)
+        assert abs(c - a) > 0.25 * a, (i, a, c)
 
 
 def test_writing_the_record_changes_neither_the_states_nor_the_streams():

@@ -831,11 +831,6 @@ class Config(_Section):
                 raise ValueError(
                     "[measurement]: the record's imprecision replaces feedback.detection_noise"
                 )
-            if fb.delay > 0:
-                raise ValueError(
-                    "[measurement]: feedback.delay with parametric feedback on the record is not "
-                    "implemented (the linear laws, cold-damping and lqg, take it)"
-                )
         wanted = {"record", "estimate", "estimate_rate"} & set(self.output.variables)
         if wanted and self.measurement is None:
             raise ValueError(
@@ -1004,7 +999,8 @@ class Config(_Section):
                 tuple((e.time, e.strength) for e in fb.schedule),
                 fb.max_modulation,
                 fb.detection_noise,
-                0.0 if fb.linear else fb.delay,  # a linear law's delay is the loop's
+                # a measured loop's delay is the loop's (its torque or its modulation)
+                0.0 if (fb.linear or self.measurement is not None) else fb.delay,
                 fb.clip_modulation,
                 detector,
                 None if form is None else tuple(float(c) for c in form),
@@ -1041,7 +1037,7 @@ class Config(_Section):
             max_torque=fb.max_torque,
             bandpass_width=fb.bandpass_width,
             bandpass_center=fb.bandpass_center,
-            delay=fb.delay if fb.linear else 0.0,
+            delay=fb.delay,
             sensor=fb.detector,
         )
         return system.replace(loop=loop)

@@ -277,12 +277,11 @@ def measured_loop(
         )
     if delay and not (math.isfinite(delay) and delay >= 0):
         raise ValueError(f"feedback.delay must be >= 0 (s), got {delay!r}")
-    if delay and law == "parametric":
-        raise ValueError(
-            "feedback.delay with parametric feedback on the record is not implemented; the "
-            "linear laws (cold-damping, lqg) take it"
-        )
-    if delay and (gain is None or (not isinstance(gain, int | float) and None in tuple(gain))):
+    if (
+        delay
+        and law != "parametric"
+        and (gain is None or (not isinstance(gain, int | float) and None in tuple(gain)))
+    ):
         raise ValueError(
             "feedback.delay: the optimal gains are those of the undelayed loop (a delayed loop "
             "can be unstable at them); give feedback.damping or control_cost as numbers"

@@ -511,6 +511,17 @@ def _loop_signal(rec, H, qqe):
 
 
 @njit(cache=True, fastmath=_FMV)
+def _delay_signal(qqe, qbuf, pos):
+    """Parametric feedback on the record with a delay of d samples: the q q' applied now is the
+    estimate's of d samples before (ring buffer qbuf, row pos; zero, m = 1, before the first),
+    swapped into qqe, the one the modulation and the filter's prediction use."""
+    for l in range(qqe.shape[0]):
+        applied = qbuf[pos, l]
+        qbuf[pos, l] = qqe[l]
+        qqe[l] = applied
+
+
+@njit(cache=True, fastmath=_FMV)
 def _loop_modulated_prediction(es, rec, qqe, chir2, m_lo, m_hi, c_w, dt):
     """Parametric feedback on the record: the estimator's prediction over the step with the
     modulation m = clip(1 + chi R_f^2 q q'_est) the controller applies (it knows it), the
@@ -760,6 +771,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
         flip = np.ones((3, W))  # the nearest equilibrium's flip F_e = diag(flip)
         qqe = np.zeros(W)  # the estimate's q q' (parametric feedback on the record)
         tbuf = np.zeros((max(c_dly, 1), 3, W))  # the commanded torques of the delay
+        qbuf = np.zeros((max(c_dly, 1), W))  # the estimate's q q' of the delay (parametric)
         cfb = c_cf.copy()  # the block's coefficients (a Kalman mode's follow its Riccati)
         T = (np.empty(W), np.empty(W), np.empty(W), np.empty(W), np.empty(W), np.empty(W))
         gk = np.empty(W)  # per lane: g(r) tk, the optical kick's time at the lane's position
@@ -834,6 +846,8 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
                     )  # fmt: skip
                     if c_par:
                         _loop_signal(rec, c_H, qqe)
+                        if c_dly > 0:  # the modulation of the estimate c_dly samples before
+                            _delay_signal(qqe, qbuf, step % c_dly)
                         _loop_modulated_prediction(
                             es, rec, qqe, 0.0 if plain else chir2, m_lo, m_hi, c_w, dt
                         )
