@@ -523,7 +523,15 @@ def integrate_rigid_fast(
         loop_out = np.empty((N, 0, 9))
     elif loop_out.shape != (N, times.size, 9):
         raise ValueError(f"loop_out must have shape ({N}, {times.size}, 9), got {loop_out.shape}")
-    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, loop_out, params, noisy, lab, ctl)
+    # the exact free rotation (kinetic="exact") and the feedback kick (the kicks are plain
+    # wherever chi R_f^2 == 0 or there is no signal), gated only in runs without noise, lab,
+    # loop and feedback: with feedback, pruning the exact drift changed the feedback path's
+    # last bits (LLVM's code for what is left changes), so those runs keep the whole kernel
+    fb_on = params.has_signal and bool(np.any(params.chi_values * params.r2 != 0.0))
+    bare = noisy is None and lab is None and ctl is None
+    fbk = None if bare and not fb_on else True
+    xdrift = None if bare and not fb_on and not params.exact else True
+    rigid_kernel(q0, pi0, rng_state, out_q, out_pi, loop_out, params, noisy, lab, ctl, xdrift, fbk)
     if not math.isfinite(float(np.sum(out_pi))):
         raise RuntimeError("rigid fast integration produced non-finite values")
     if steps_per_period is None and max_rate:  # 0: the rate rule switched off

@@ -533,7 +533,7 @@ def _loop_modulated_prediction(es, rec, qqe, chir2, m_lo, m_hi, c_w, dt):
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
-def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
+def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, xdrift, fbk):
     """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
     initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
     p: :class:`RigidKernelParameters`.
@@ -560,7 +560,13 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
     noisy, lab: compile-time gates, None or True, as .kernel's: None removes the code of the
     gas/shot noise (noisy) or of the detection noise, delay and detector (lab) before numba
     types the kernel, so each feature set compiles only what it uses; the arithmetic of every
-    path is unchanged."""
+    path is unchanged. xdrift, fbk: the same for the exact free rotation (xdrift None: no
+    free_rotation, free_rotation_block and their compiles; needs p.exact == 0) and for the
+    feedback kick (fbk None: only the plain kick, which every step takes when no interval has
+    a signal and a nonzero chi R_f^2). integrate_rigid_fast sets them None only in runs without
+    noise, lab, loop and feedback, where the pruned kernels give bitwise the ungated results
+    (pruning them beside feedback changed the feedback path's last bits: docs/performance.md,
+    "Cold compile of the general engine")."""
     # parameters as tuples of scalars (loop invariants: no reloads inside the lane loops)
     inv_i = (p.inv_i[0], p.inv_i[1], p.inv_i[2])
     aa = p.alpha
@@ -766,7 +772,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                     else:
                         pend = a[ns]
                         break
-                    if tau != 0.0 and exact == 2:
+                    if xdrift is not None and tau != 0.0 and exact == 2:
                         for c in range(7):
                             for l in range(W):
                                 C[c][l] = S[c][l]
@@ -782,7 +788,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                                         C[6][l], tau, I0, I1, I2,
                                     )  # fmt: skip
                                     qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = r
-                    elif tau != 0.0 and exact == 1:
+                    elif xdrift is not None and tau != 0.0 and exact == 1:
                         for l in range(W):  # per lane, no reductions: bitwise per lane
                             qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = free_rotation(
                                 qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l], tau, I0, I1, I2
@@ -842,7 +848,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl):
                             py[l] += ty * f
                             pz[l] += tz * f
                         continue
-                    if plain:
+                    if plain or fbk is None:
                         if diag:
                             for l in range(W):
                                 u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
