@@ -611,7 +611,9 @@ def _com_plain_kick(S, T, tk, al, w2x, w2y, cp, diag, dc):
 
 
 @njit(cache=True, fastmath=_FMV, parallel=True)
-def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, out_c, com):
+def rigid_kernel(
+    q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, out_c, com, xdrift, fbk
+):
     """Integrate q0 (N, 4), pi0 (N, 3) into out_q (N, S, 4), out_pi (N, S, 3) (sample 0 the
     initial state); rng (N, 4) uint64 xoshiro256+ states, advanced in place (with noise).
     p: :class:`RigidKernelParameters`.
@@ -644,7 +646,14 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
     noisy, lab, ctl, com: compile-time gates, None or True, as .kernel's: None removes the code
     of the gas/shot noise (noisy), of the detection noise, delay and detector (lab), of the
     measured loop (ctl) or of the centre of mass (com) before numba types the kernel, so each
-    feature set compiles only what it uses; the arithmetic of every path is unchanged."""
+    feature set compiles only what it uses; the arithmetic of every path is unchanged. xdrift,
+    fbk: the same for the exact free rotation (xdrift None: no free_rotation,
+    free_rotation_block and their compiles; needs p.exact == 0) and for the feedback kick (fbk
+    None: only the plain kick, which every step takes when no interval has a signal and a
+    nonzero chi R_f^2). integrate_rigid_fast sets them None only in runs without noise, lab,
+    loop and feedback, where the pruned kernels give bitwise the ungated results (pruning them
+    beside feedback changed the feedback path's last bits: docs/performance.md, "Cold compile
+    of the general engine")."""
     # parameters as tuples of scalars (loop invariants: no reloads inside the lane loops)
     inv_i = (p.inv_i[0], p.inv_i[1], p.inv_i[2])
     aa = p.alpha
@@ -864,7 +873,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
                     else:
                         pend = a[ns]
                         break
-                    if tau != 0.0 and exact == 2:
+                    if xdrift is not None and tau != 0.0 and exact == 2:
                         for c in range(7):
                             for l in range(W):
                                 C[c][l] = S[c][l]
@@ -880,7 +889,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
                                         C[6][l], tau, I0, I1, I2,
                                     )  # fmt: skip
                                     qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = r
-                    elif tau != 0.0 and exact == 1:
+                    elif xdrift is not None and tau != 0.0 and exact == 1:
                         for l in range(W):  # per lane, no reductions: bitwise per lane
                             qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l] = free_rotation(
                                 qw[l], qx[l], qy[l], qz[l], px[l], py[l], pz[l], tau, I0, I1, I2
@@ -907,7 +916,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
                     if merge and sub == ns - 1:
                         kpend = b[sub]
                         continue
-                    if com is not None and plain:  # the fused kick: one pass for both
+                    if com is not None and (plain or fbk is None):  # fused: one pass
                         _com_plain_kick(S, T, tk, al, w2x, w2y, cp, diag, dc)
                         continue
                     if com is not None:
@@ -951,7 +960,7 @@ def rigid_kernel(q0, pi0, rng, out_q, out_pi, out_loop, p, noisy, lab, ctl, c0, 
                             py[l] += ty * f
                             pz[l] += tz * f
                         continue
-                    if plain:
+                    if plain or fbk is None:
                         if diag:
                             for l in range(W):
                                 u0, u1, u2, v0, v1, v2, _r0, _r1, _r2 = _rows(
