@@ -28,12 +28,27 @@ GAUSSIAN = {
 }
 
 
-def test_thermal_centre_of_mass_is_canonical():
+#: a general body in the focus: the asymmetric example body's tensors, elliptical light
+ASYMMETRIC = {
+    "particle": {
+        "shape": "rigid",
+        "mass": "2.06e-17 kg",
+        "moments_of_inertia": [1.0e-31, 0.8e-31, 0.3e-31],
+        "polarizability": [3.0e-32, 3.3e-32, 4.3e-32],
+        "feedback_length": "85 nm",
+    },
+    "trap": {"beam": "gaussian", "field_amplitude": 1.4e7, "ellipticity": 0.39},
+}
+
+
+@pytest.mark.parametrize("body", ["dumbbell", "asymmetric"])
+def test_thermal_centre_of_mass_is_canonical(body):
     """400 thermal states at 300 K: mean com_energy = 3 T (kinetic 3/2 + harmonic potential 3/2,
     both in K) within 3 SE at t = 0 and after 20 us (the run keeps it: the small-oscillation
     energy is nearly conserved), m <v_i^2> = k_B T per axis within 3 SE, and the mean position
-    is the focus theory's equilibrium (z_d on the axis) within 3 SE."""
-    cfg = parse_config(GAUSSIAN)
+    is the focus theory's equilibrium (z_d on the axis) within 3 SE; on the paper's dumbbell
+    (a symmetric top, on the general engine) and on an asymmetric body in elliptical light."""
+    cfg = parse_config(GAUSSIAN if body == "dumbbell" else {**GAUSSIAN, **ASYMMETRIC})
     out = trajectory_observables(cfg, np.arange(cfg.run.trajectories), workers=2)
     n = cfg.run.trajectories
     e = out["com_energy"]
@@ -49,7 +64,8 @@ def test_thermal_centre_of_mass_is_canonical():
     pos = out["position"][:, 0]
     se = pos.std(axis=0, ddof=1) / math.sqrt(n)
     assert np.all(np.abs(pos.mean(axis=0) - r_eq) < 3 * se), (pos.mean(axis=0), r_eq, se)
-    assert 0.14 < r_eq[2] / focus.rayleigh_range(system.trap) < 0.16
+    if body == "dumbbell":  # the paper's Appendix B range
+        assert 0.14 < r_eq[2] / focus.rayleigh_range(system.trap) < 0.16
 
 
 def test_centre_of_mass_does_not_depend_on_chunks():
